@@ -1,0 +1,1 @@
+"""Generated code (output of ``python -m derive``; never edit by hand)."""

@@ -1,0 +1,3 @@
+from rpcsym.cli.main import main
+
+raise SystemExit(main())

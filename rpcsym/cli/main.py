@@ -1,0 +1,62 @@
+"""The ``rpcsym`` command: sub-commands are the modules ``rpcsym/cli/cmd_*.py``.
+
+Each such module defines ``NAME`` (the sub-command), ``HELP`` (one line), ``add_arguments(parser)`` and
+``run(args) -> int``. Errors meant for the user are raised as :class:`UsageError` (or ``ValueError``) and
+printed as one line on stderr with exit status 2, without a traceback.
+"""
+from __future__ import annotations
+
+import argparse
+import importlib
+import pkgutil
+import sys
+
+import rpcsym.cli as _pkg
+
+
+class UsageError(Exception):
+    """A user error: printed as one line, exit status 2."""
+
+
+class _Parser(argparse.ArgumentParser):
+    def error(self, message):  # one line, exit 2, no usage dump
+        sys.stderr.write(f"rpcsym: error: {message}\n")
+        raise SystemExit(2)
+
+
+def _commands():
+    mods = []
+    for info in sorted(pkgutil.iter_modules(_pkg.__path__), key=lambda m: m.name):
+        if info.name.startswith("cmd_"):
+            mods.append(importlib.import_module(f"rpcsym.cli.{info.name}"))
+    return mods
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = _Parser(prog="rpcsym", description="Rotorcraft-pilot coupling stability analysis (BO105 roll/lateral PAO).")
+    sub = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=_Parser)
+    for mod in _commands():
+        p = sub.add_parser(mod.NAME, help=mod.HELP, description=mod.HELP)
+        mod.add_arguments(p)
+        p.set_defaults(_run=mod.run)
+    return parser
+
+
+def main(argv=None) -> int:
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    if not getattr(args, "_run", None):
+        parser.print_help()
+        return 2
+    try:
+        return int(args._run(args) or 0)
+    except (UsageError, ValueError, OSError) as exc:
+        sys.stderr.write(f"rpcsym {args.command}: error: {exc}\n")
+        return 2
+    except KeyboardInterrupt:
+        sys.stderr.write("rpcsym: interrupted\n")
+        return 130
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

@@ -1,0 +1,208 @@
+"""Immutable parameter sets (``rpcsym.Params``) and the nominal BO105 (``rpcsym.bo105``)."""
+from __future__ import annotations
+
+import tomllib
+from dataclasses import dataclass
+from importlib import resources
+from pathlib import Path
+from typing import Any, Iterator, Mapping
+
+import numpy as np
+
+from .parameters import MATRIX_PARAMETERS, NAMES, SPEC_BY_NAME, unknown_name_error, validate_value
+
+__all__ = ["Params", "ParameterInfo", "bo105", "load_data_file"]
+
+
+@dataclass(frozen=True)
+class ParameterInfo:
+    """Documentation of one parameter value in a data file."""
+
+    name: str
+    value: float
+    unit: str
+    meaning: str
+    source: str
+    status: str = "public"
+    plausible: tuple[float, float] | None = None
+
+
+class Params(Mapping[str, float]):
+    """An immutable, validated set of model parameters.
+
+    Every canonical name of MODEL.md section 5 (and the extra derivation parameters of
+    :mod:`rpcsym.parameters`) is an attribute. Use :meth:`replace` to change values.
+
+    Parameters
+    ----------
+    values : mapping
+        A value for every registered parameter.
+    info : mapping, optional
+        Per-parameter documentation (unit, meaning, source), as read from a data file.
+
+    Raises
+    ------
+    ValueError
+        A missing or unknown name, a non-finite value or a value outside its physical range.
+
+    Examples
+    --------
+    >>> p = bo105()
+    >>> p.replace(nu_zeta=0.7).nu_zeta
+    0.7
+    """
+
+    __slots__ = ("_values", "_info")
+
+    def __init__(self, values: Mapping[str, Any], info: Mapping[str, ParameterInfo] | None = None):
+        for name in values:
+            if name not in SPEC_BY_NAME:
+                raise unknown_name_error(name)
+        missing = [n for n in NAMES if n not in values]
+        if missing:
+            raise ValueError(f"missing parameter(s): {', '.join(missing)}")
+        checked = {n: validate_value(n, values[n]) for n in NAMES}
+        object.__setattr__(self, "_values", checked)
+        object.__setattr__(self, "_info", dict(info or {}))
+
+    # --- Mapping protocol -------------------------------------------------------------------
+    def __getitem__(self, name: str) -> float:
+        try:
+            return self._values[name]
+        except KeyError:
+            raise unknown_name_error(name) from None
+
+    def __iter__(self) -> Iterator[str]:
+        return iter(NAMES)
+
+    def __len__(self) -> int:
+        return len(NAMES)
+
+    def __getattr__(self, name: str) -> float:
+        if name.startswith("_"):
+            raise AttributeError(name)
+        try:
+            return self._values[name]
+        except KeyError:
+            raise AttributeError(str(unknown_name_error(name))) from None
+
+    def __setattr__(self, name, value):
+        raise AttributeError("Params is immutable; use .replace(**changes)")
+
+    def __repr__(self) -> str:
+        inner = ", ".join(f"{n}={self._values[n]:.6g}" for n in NAMES)
+        return f"Params({inner})"
+
+    def __eq__(self, other) -> bool:
+        return isinstance(other, Params) and self._values == other._values
+
+    def __hash__(self) -> int:
+        return hash(tuple(self._values[n] for n in NAMES))
+
+    def __reduce__(self):
+        return (Params, (self._values, self._info))
+
+    # --- API ------------------------------------------------------------------------------
+    def replace(self, **changes: float) -> "Params":
+        """Return a copy with some values changed (each validated)."""
+        values = dict(self._values)
+        for name, value in changes.items():
+            if name not in SPEC_BY_NAME:
+                raise unknown_name_error(name)
+            values[name] = value
+        return Params(values, self._info)
+
+    def to_dict(self) -> dict[str, float]:
+        """All values as a plain ``dict`` in canonical order."""
+        return {n: self._values[n] for n in NAMES}
+
+    def info(self, name: str) -> ParameterInfo:
+        """Unit, meaning and source of one parameter."""
+        spec = SPEC_BY_NAME.get(name)
+        if spec is None:
+            raise unknown_name_error(name)
+        base = self._info.get(name)
+        if base is None:
+            return ParameterInfo(name, self._values[name], spec.unit, spec.meaning, "user value", "user")
+        return ParameterInfo(name, self._values[name], spec.unit, spec.meaning, base.source, base.status,
+                             base.plausible)
+
+    def matrix_vector(self) -> np.ndarray:
+        """The generated-code argument vector (order of :data:`rpcsym.parameters.MATRIX_PARAMETERS`)."""
+        return np.array([self._values[n] for n in MATRIX_PARAMETERS], dtype=float)
+
+    @classmethod
+    def from_toml(cls, path: str | Path, base: "Params | None" = None) -> "Params":
+        """Read a parameter file.
+
+        The file has a table ``[parameters]`` whose entries are either plain numbers or tables with at
+        least ``value`` (and optionally ``source``, ``status``, ``plausible = [lo, hi]``). Names not given
+        are taken from ``base`` (default: the nominal BO105), so a file may hold only the changes.
+
+        Raises
+        ------
+        ValueError
+            Unreadable file, malformed TOML, unknown name or invalid value.
+        """
+        path = Path(path)
+        try:
+            text = path.read_text(encoding="utf-8")
+        except OSError as exc:
+            raise ValueError(f"cannot read parameter file {str(path)!r}: {exc.strerror or exc}") from None
+        try:
+            doc = tomllib.loads(text)
+        except tomllib.TOMLDecodeError as exc:
+            raise ValueError(f"malformed TOML in {str(path)!r}: {exc}") from None
+        values, info = _parse_parameters(doc, str(path))
+        if base is None and len(values) < len(NAMES):
+            base = bo105()
+        if base is not None:
+            merged = base.to_dict()
+            merged.update(values)
+            merged_info = dict(base._info)
+            merged_info.update(info)
+            return cls(merged, merged_info)
+        return cls(values, info)
+
+
+def _parse_parameters(doc: Mapping[str, Any], origin: str) -> tuple[dict, dict]:
+    table = doc.get("parameters")
+    if not isinstance(table, Mapping):
+        raise ValueError(f"{origin}: expected a [parameters] table")
+    values: dict[str, float] = {}
+    info: dict[str, ParameterInfo] = {}
+    for name, entry in table.items():
+        if name not in SPEC_BY_NAME:
+            raise unknown_name_error(name)
+        spec = SPEC_BY_NAME[name]
+        if isinstance(entry, Mapping):
+            if "value" not in entry:
+                raise ValueError(f"{origin}: parameter {name!r} has no 'value'")
+            value = entry["value"]
+            plaus = entry.get("plausible")
+            info[name] = ParameterInfo(
+                name, float(value), spec.unit, spec.meaning, str(entry.get("source", origin)),
+                str(entry.get("status", "public")), tuple(plaus) if plaus else None)
+        else:
+            value = entry
+            info[name] = ParameterInfo(name, float(value), spec.unit, spec.meaning, origin, "user")
+        values[name] = validate_value(name, value)
+    return values, info
+
+
+def load_data_file(name: str) -> Params:
+    """Load a complete parameter set shipped in ``rpcsym/data``."""
+    text = resources.files("rpcsym.data").joinpath(name).read_text(encoding="utf-8")
+    values, info = _parse_parameters(tomllib.loads(text), f"rpcsym/data/{name}")
+    return Params(values, info)
+
+
+_BO105: Params | None = None
+
+
+def bo105() -> Params:
+    """The nominal BO105 in hover at sea level (MODEL.md section 7), from ``rpcsym/data/bo105.toml``."""
+    global _BO105
+    if _BO105 is None:
+        _BO105 = load_data_file("bo105.toml")
+    return _BO105

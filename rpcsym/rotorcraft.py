@@ -1,0 +1,120 @@
+"""The 6-DOF air-resonance vehicle: matrices from the generated code, state space in seconds."""
+from __future__ import annotations
+
+import importlib
+from functools import cached_property
+from types import ModuleType
+from typing import Mapping
+
+import numpy as np
+
+from .parameters import MATRIX_PARAMETERS, SPEC_BY_NAME, unknown_name_error
+from .params import Params, bo105
+
+__all__ = ["Rotorcraft", "STATES", "INPUTS", "generated_module"]
+
+#: Degrees of freedom, in the order of the rows and columns of M, C, K.
+STATES: tuple[str, ...] = ("beta_1c", "beta_1s", "zeta_1c", "zeta_1s", "alpha_x", "alpha_y")
+#: Inputs, in the order of the columns of B.
+INPUTS: tuple[str, ...] = ("theta_1c", "theta_1s")
+MATRIX_NAMES: tuple[str, ...] = ("M", "C", "K", "B", "D")
+
+
+def generated_module(residualize: bool) -> ModuleType:
+    """The generated module of one model variant (``residualized`` or ``rigid``)."""
+    return importlib.import_module("rpcsym.generated." + ("residualized" if residualize else "rigid"))
+
+
+class Rotorcraft:
+    """The linear 6-DOF air-resonance model of a helicopter in hover.
+
+    ``M q'' + C q' + K q = B u`` with derivatives with respect to the azimuth ``psi = Omega t``,
+    ``q = [beta_1c, beta_1s, zeta_1c, zeta_1s, alpha_x, alpha_y]`` (rad), ``u = [theta_1c, theta_1s]`` (rad)
+    and the lateral seat acceleration ``y = R Omega^2 D q''`` (m/s^2). Rows are non-dimensionalised by
+    ``I_beta Omega^2`` (see ``docs/model.md``).
+
+    Parameters
+    ----------
+    params : Params, optional
+        Parameter set; default the nominal BO105 (:func:`rpcsym.bo105`).
+    residualize : bool
+        ``True`` (default): blade pitch statically residualised (Table 3 model); ``False``: rigid
+        control chain (Table 2 model).
+    """
+
+    def __init__(self, params: Params | None = None, residualize: bool = True):
+        if params is None:
+            params = bo105()
+        if not isinstance(params, Params):
+            raise TypeError(f"params must be rpcsym.Params, not {type(params).__name__}")
+        self.params = params
+        self.residualize = bool(residualize)
+        self._module = generated_module(self.residualize)
+        M, C, K, B, D = self._module.matrices(params.matrix_vector())
+        self.M, self.C, self.K, self.B, self.D = M, C, K, B, D
+
+    def __repr__(self) -> str:
+        kind = "residualized" if self.residualize else "rigid"
+        return f"Rotorcraft({kind}, omega={self.params.omega:g} rad/s)"
+
+    def replace(self, **changes: float) -> "Rotorcraft":
+        """A new vehicle with some parameters changed (same variant)."""
+        return Rotorcraft(self.params.replace(**changes), self.residualize)
+
+    @cached_property
+    def _all_derivatives(self):
+        return self._module.derivatives(self.params.matrix_vector())
+
+    def derivatives(self, name: str) -> Mapping[str, np.ndarray]:
+        """Partial derivatives of the non-dimensional matrices with respect to one parameter.
+
+        Parameters
+        ----------
+        name : str
+            A parameter name. Parameters that do not enter the matrices (loop gearings, ``ct_sigma``
+            held fixed, ...) give zero matrices.
+
+        Returns
+        -------
+        dict
+            Keys ``M, C, K, B, D``; each entry is d(matrix)/d(parameter), per unit of the parameter.
+        """
+        if name not in SPEC_BY_NAME:
+            raise unknown_name_error(name)
+        mats = (self.M, self.C, self.K, self.B, self.D)
+        if name not in MATRIX_PARAMETERS:
+            return {k: np.zeros_like(m) for k, m in zip(MATRIX_NAMES, mats)}
+        i = MATRIX_PARAMETERS.index(name)
+        return {k: d[i] for k, d in zip(MATRIX_NAMES, self._all_derivatives)}
+
+    def state_space(self):
+        """First-order form in seconds.
+
+        State ``x = [q, dq/dt]`` (rad, rad/s; order of :data:`STATES`), inputs ``[theta_1c, theta_1s]`` in
+        rad, output the lateral seat acceleration in m/s^2 (positive to the right).
+
+        Returns
+        -------
+        A, B, C, D : ndarray
+            Shapes (12, 12), (12, 2), (1, 12), (1, 2).
+        """
+        omega, radius = self.params.omega, self.params.radius
+        n = self.M.shape[0]
+        Minv_K = np.linalg.solve(self.M, self.K)
+        Minv_C = np.linalg.solve(self.M, self.C)
+        Minv_B = np.linalg.solve(self.M, self.B)
+        A = np.zeros((2 * n, 2 * n))
+        A[:n, n:] = np.eye(n)
+        A[n:, :n] = -omega**2 * Minv_K
+        A[n:, n:] = -omega * Minv_C
+        Bs = np.zeros((2 * n, self.B.shape[1]))
+        Bs[n:] = omega**2 * Minv_B
+        # y = R Omega^2 D q'' = R D d2q/dt2
+        Cs = radius * self.D @ A[n:]
+        Ds = radius * self.D @ Bs[n:]
+        return A, Bs, Cs, Ds
+
+    def eigenvalues(self) -> np.ndarray:
+        """All 12 eigenvalues in rad/s (unsorted); see :meth:`modes` for named modes."""
+        A = self.state_space()[0]
+        return np.linalg.eigvals(A)
