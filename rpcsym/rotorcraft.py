@@ -114,6 +114,15 @@ class Rotorcraft:
         Ds = radius * self.D @ Bs[n:]
         return A, Bs, Cs, Ds
 
+    def modes(self, **kwargs):
+        """Every eigenvalue with frequency, damping, eigenvector and a physical name.
+
+        See :func:`rpcsym.modes.compute_modes` for the keywords and the naming rule.
+        """
+        from .modes import compute_modes
+
+        return compute_modes(self, **kwargs)
+
     def eigenvalues(self) -> np.ndarray:
         """All 12 eigenvalues in rad/s (unsorted); see :meth:`modes` for named modes."""
         A = self.state_space()[0]
