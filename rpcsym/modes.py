@@ -1,0 +1,647 @@
+"""Named eigenmodes of the 6-DOF air-resonance model and mode tracking through parameter sweeps.
+
+Every one of the 12 eigenvalues of the first-order system (state ``x = [q, dq/dt]`` in seconds) is
+listed: one :class:`Mode` per complex-conjugate pair (the member with ``Im(lambda) > 0``) and one per
+real root, including the two numerically zero attitude roots. The modes are named from their modal
+content, never by sorting eigenvalues.
+
+Naming rule
+-----------
+1. *Kind.* A root with ``|lambda| <= zero_tol`` is a **zero** root; otherwise a root with
+   ``|Im lambda| <= 1e-9 |lambda|`` is **real**; the rest are **oscillatory** (complex pairs).
+   The eigenvectors of a cluster of zero roots span a subspace in which LAPACK picks an arbitrary
+   basis; the basis is rotated so that each vector is the projection of one degree of freedom (the
+   best-contained first), so that a free airframe gives pure roll and pure pitch attitude vectors.
+2. *Participation.* Energy-weighted share of each degree of freedom in the displacement part ``q`` of
+   the eigenvector, ``p_j = |M_jj| |q_j|^2 / sum_k |M_kk| |q_k|^2`` (diagonal of the
+   non-dimensional mass matrix), so the shares sum to 1. Groups: flap = beta_1c + beta_1s,
+   lag = zeta_1c + zeta_1s, roll = alpha_x, pitch = alpha_y, body = roll + pitch.
+3. *Whirl.* For a cyclic pair ``(x_c, x_s)`` of an eigenvector with ``Im lambda = w > 0`` the part
+   ``|x_c + i x_s|^2`` whirls with the rotor and ``|x_c - i x_s|^2`` against it
+   (``docs/DEVELOPING.md``). A component whirling in direction ``d`` is progressive if
+   ``d w - Omega > 0`` (positive frequency in the rotating frame) and regressive otherwise, so the
+   progressive fraction of a group is ``fwd / (fwd + bwd)`` if ``w > Omega`` and 0 otherwise.
+4. *Scores.* ``flap_regressive`` scores ``p_flap * (1 - progressive fraction of flap)``,
+   ``flap_progressive`` ``p_flap * (progressive fraction)``, likewise for lag; these four names are
+   open to oscillatory modes only. ``roll_subsidence`` / ``pitch_subsidence`` score ``p_roll`` /
+   ``p_pitch`` and are open to real roots only; ``roll_attitude`` / ``pitch_attitude`` score the same
+   and are open to zero roots only.
+5. *Assignment.* Names and modes are matched one-to-one by maximising the total score
+   (:func:`scipy.optimize.linear_sum_assignment`); a match scoring below ``min_score`` is refused.
+   So two modes never share a name.
+6. *Left-over modes* (a root structure other than the reference one: e.g. a body mode that became
+   oscillatory, an over-damped flap mode split into two real roots, a defective double zero root of
+   an undamped airframe) are named ``<group>_<kind>``: group the dominant one of flap, lag, roll,
+   pitch (``body`` for an oscillatory mode dominated by roll + pitch), kind ``oscillatory``, ``real``
+   or ``zero``; e.g. ``body_oscillatory``, ``flap_real``, ``roll_zero``. A repeated name gets a suffix
+   ``_2``, ``_3``, ... Reference names that found no mode are simply absent.
+
+Frequency and damping: ``freq_hz = |Im lambda| / (2 pi)`` (0 for real and zero roots),
+``damping = -Re lambda / |lambda|`` (1 for a real negative root, -1 for a real positive one). A zero
+root neither decays nor grows: its damping is *defined* as 0 and its frequency as 0 (callers looking
+for the least damped mode should skip ``kind == "zero"``).
+
+Order: a :class:`ModeSet` iterates in the order of :data:`MODE_NAMES` (the order of MODEL.md
+Tables 2 and 3, then the two attitude roots), followed by any left-over modes by increasing ``|lambda|``.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field, replace
+from typing import Any, Iterable, Iterator, Mapping, Sequence
+
+import numpy as np
+from scipy.optimize import linear_sum_assignment
+
+__all__ = [
+    "MODE_NAMES", "Mode", "ModeSet", "ModeTracks", "compute_modes", "modes_from_matrices",
+    "modes_from_state_matrix", "mac", "track_modes",
+]
+
+#: Degrees of freedom (order of the rows of M, C, K; same as :data:`rpcsym.rotorcraft.STATES`).
+DOFS: tuple[str, ...] = ("beta_1c", "beta_1s", "zeta_1c", "zeta_1s", "alpha_x", "alpha_y")
+
+#: The reference mode names, in the documented iteration order of a :class:`ModeSet`.
+MODE_NAMES: tuple[str, ...] = (
+    "pitch_subsidence", "roll_subsidence", "flap_regressive", "lag_regressive", "lag_progressive",
+    "flap_progressive", "roll_attitude", "pitch_attitude",
+)
+
+#: Kind of root each reference name may take.
+_NAME_KIND = {
+    "pitch_subsidence": "real", "roll_subsidence": "real",
+    "flap_regressive": "oscillatory", "flap_progressive": "oscillatory",
+    "lag_regressive": "oscillatory", "lag_progressive": "oscillatory",
+    "roll_attitude": "zero", "pitch_attitude": "zero",
+}
+_KINDS = ("oscillatory", "real", "zero")
+_CYCLIC = {"flap": (0, 1), "lag": (2, 3)}
+_REAL_TOL = 1e-9
+
+
+@dataclass(frozen=True, eq=False)
+class Mode:
+    """One eigenvalue (or complex-conjugate pair) of the vehicle.
+
+    Attributes
+    ----------
+    name : str
+        Physical name (see the module docstring for the rule).
+    eigenvalue : complex
+        Eigenvalue in rad/s; for a pair the member with ``Im >= 0``.
+    freq_hz : float
+        ``|Im lambda| / (2 pi)`` in Hz; 0 for real and zero roots.
+    damping : float
+        Damping ratio ``-Re lambda / |lambda|`` (1 for a real negative root); 0 by definition for a
+        zero root.
+    eigenvector : ndarray, shape (12,)
+        Right eigenvector of the state matrix in seconds, ``[q (rad), dq/dt (rad/s)]``, scaled so that
+        the energy-weighted norm of ``q`` is 1 and its largest weighted component is real positive.
+        Read-only.
+    participation : dict
+        Energy-weighted share of each degree of freedom (keys :data:`DOFS`), summing to 1.
+    kind : str
+        ``"oscillatory"``, ``"real"`` or ``"zero"``.
+    whirl : dict
+        For ``"flap"`` and ``"lag"``: the fraction of the cyclic motion whirling with the rotor
+        (1 forward, 0 backward, 0.5 for a standing/real motion).
+    """
+
+    name: str
+    eigenvalue: complex
+    freq_hz: float
+    damping: float
+    eigenvector: np.ndarray = field(repr=False)
+    participation: dict = field(repr=False)
+    kind: str = "oscillatory"
+    whirl: dict = field(default_factory=dict, repr=False)
+
+    @property
+    def real(self) -> float:
+        """Real part of the eigenvalue (rad/s)."""
+        return float(self.eigenvalue.real)
+
+    @property
+    def imag(self) -> float:
+        """Imaginary part of the eigenvalue (rad/s), >= 0."""
+        return float(self.eigenvalue.imag)
+
+    @property
+    def q(self) -> np.ndarray:
+        """Displacement part of the eigenvector (6 entries, order :data:`DOFS`)."""
+        return self.eigenvector[: len(DOFS)]
+
+    def share(self, group: str) -> float:
+        """Participation of a group: ``flap``, ``lag``, ``roll``, ``pitch``, ``body`` or a DOF name."""
+        p = self.participation
+        groups = {"flap": ("beta_1c", "beta_1s"), "lag": ("zeta_1c", "zeta_1s"), "roll": ("alpha_x",),
+                  "pitch": ("alpha_y",), "body": ("alpha_x", "alpha_y")}
+        if group in groups:
+            return float(sum(p[d] for d in groups[group]))
+        if group in p:
+            return float(p[group])
+        raise ValueError(f"unknown group {group!r}; allowed: {', '.join(list(groups) + list(DOFS))}")
+
+    def to_dict(self, detail: bool = False) -> dict[str, Any]:
+        """Plain-``dict`` form for JSON.
+
+        Keys ``name, real, imag, freq_hz, damping`` (rad/s, Hz, ratio); with ``detail`` also ``kind``,
+        ``participation`` and ``whirl``.
+        """
+        d: dict[str, Any] = {"name": self.name, "real": self.real, "imag": self.imag,
+                             "freq_hz": float(self.freq_hz), "damping": float(self.damping)}
+        if detail:
+            d["kind"] = self.kind
+            d["participation"] = {k: float(v) for k, v in self.participation.items()}
+            d["whirl"] = {k: float(v) for k, v in self.whirl.items()}
+        return d
+
+
+def _order_key(mode: Mode) -> tuple:
+    if mode.name in MODE_NAMES:
+        return (0, MODE_NAMES.index(mode.name), 0.0, mode.name)
+    return (1, 0, abs(mode.eigenvalue), mode.name)
+
+
+class ModeSet(Sequence[Mode]):
+    """All modes of one vehicle, in the documented order (:data:`MODE_NAMES`, then left-overs).
+
+    Parameters
+    ----------
+    modes : iterable of Mode
+        Names must be unique.
+    omega : float
+        Rotor speed (rad/s) of the vehicle, used by :func:`track_modes`.
+    weights : array_like, shape (6,)
+        The energy weights (``|diag M|``) used for participation and for the MAC.
+
+    Examples
+    --------
+    >>> import rpcsym
+    >>> ms = rpcsym.Rotorcraft().modes()
+    >>> ms.by_name("lag_regressive").freq_hz  # doctest: +SKIP
+    2.22
+    """
+
+    def __init__(self, modes: Iterable[Mode], omega: float, weights: Sequence[float]):
+        ms = sorted(modes, key=_order_key)
+        names = [m.name for m in ms]
+        dup = sorted({n for n in names if names.count(n) > 1})
+        if dup:
+            raise ValueError(f"mode names must be unique; repeated: {', '.join(dup)}")
+        self._modes: tuple[Mode, ...] = tuple(ms)
+        self._by_name = {m.name: m for m in ms}
+        self.omega = float(omega)
+        self.weights = np.asarray(weights, dtype=float).copy()
+        self.weights.setflags(write=False)
+
+    # Sequence protocol
+    def __getitem__(self, i):
+        if isinstance(i, str):
+            return self.by_name(i)
+        if isinstance(i, slice):
+            return list(self._modes[i])
+        return self._modes[i]
+
+    def __len__(self) -> int:
+        return len(self._modes)
+
+    def __iter__(self) -> Iterator[Mode]:
+        return iter(self._modes)
+
+    def __contains__(self, item) -> bool:
+        if isinstance(item, str):
+            return item in self._by_name
+        return item in self._modes
+
+    def __repr__(self) -> str:
+        inner = ", ".join(f"{m.name}={m.eigenvalue:.4g}" for m in self._modes)
+        return f"ModeSet({inner})"
+
+    # API
+    @property
+    def names(self) -> tuple[str, ...]:
+        """Mode names in iteration order."""
+        return tuple(m.name for m in self._modes)
+
+    @property
+    def eigenvalues(self) -> np.ndarray:
+        """Every one of the state-space eigenvalues (rad/s), both members of each pair, in mode order."""
+        out = []
+        for m in self._modes:
+            out.append(m.eigenvalue)
+            if m.kind == "oscillatory":
+                out.append(np.conj(m.eigenvalue))
+        return np.array(out, dtype=complex)
+
+    def by_name(self, name: str) -> Mode:
+        """The mode called ``name``.
+
+        Raises
+        ------
+        KeyError
+            No such mode; the message lists the names present.
+        """
+        try:
+            return self._by_name[name]
+        except KeyError:
+            raise KeyError(f"no mode {name!r}; modes: {', '.join(self.names)}") from None
+
+    def get(self, name: str, default=None):
+        """The mode called ``name``, or ``default``."""
+        return self._by_name.get(name, default)
+
+    def renamed(self, mapping: Mapping[str, str]) -> "ModeSet":
+        """A copy with some modes renamed (``{old: new}``); names must stay unique."""
+        for old in mapping:
+            if old not in self._by_name:
+                raise KeyError(f"no mode {old!r}; modes: {', '.join(self.names)}")
+        return ModeSet([replace(m, name=mapping.get(m.name, m.name)) for m in self._modes],
+                       self.omega, self.weights)
+
+    def to_dict(self, detail: bool = False) -> dict[str, Any]:
+        """``{"modes": [Mode.to_dict(), ...]}`` in iteration order (see :meth:`Mode.to_dict`)."""
+        return {"modes": [m.to_dict(detail) for m in self._modes]}
+
+    def table(self) -> str:
+        """A human-readable table: eigenvalue (rad/s), frequency (Hz), damping (%), main content."""
+        head = f"{'mode':<20} {'real (rad/s)':>13} {'imag (rad/s)':>13} {'freq (Hz)':>10} {'damping %':>10}  content"
+        lines = [head, "-" * len(head)]
+        for m in self._modes:
+            content = sorted(((m.share(g), g) for g in ("flap", "lag", "roll", "pitch")), reverse=True)
+            text = " ".join(f"{g} {s:.2f}" for s, g in content if s >= 0.05)
+            freq = f"{m.freq_hz:10.3f}" if m.kind == "oscillatory" else f"{'-':>10}"
+            damp = f"{100 * m.damping:10.2f}" if m.kind != "zero" else f"{'-':>10}"
+            lines.append(f"{m.name:<20} {m.real:13.4f} {m.imag:13.4f} {freq} {damp}  {text}")
+        return "\n".join(lines)
+
+
+# ----------------------------------------------------------------------------------------------
+# eigen-analysis
+
+
+def _state_matrix(M, C, K, omega: float) -> np.ndarray:
+    """First-order state matrix in seconds for ``M q'' + C q' + K q = 0`` with ``' = d/dpsi``."""
+    n = M.shape[0]
+    A = np.zeros((2 * n, 2 * n))
+    A[:n, n:] = np.eye(n)
+    A[n:, :n] = -omega**2 * np.linalg.solve(M, K)
+    A[n:, n:] = -omega * np.linalg.solve(M, C)
+    return A
+
+
+def _weights_from_mass(M) -> np.ndarray:
+    w = np.abs(np.diag(np.asarray(M, dtype=float))).copy()
+    w[~np.isfinite(w) | (w <= 0)] = 1.0
+    return w
+
+
+def _participation(q: np.ndarray, weights: np.ndarray) -> np.ndarray:
+    e = weights * np.abs(q) ** 2
+    tot = e.sum()
+    if not tot > 0:
+        return np.full(len(q), 1.0 / len(q))
+    return e / tot
+
+
+def _normalise(x: np.ndarray, weights: np.ndarray) -> np.ndarray:
+    n = len(weights)
+    q = x[:n]
+    wq = np.sqrt(weights) * q
+    nrm = np.linalg.norm(wq)
+    if nrm == 0:
+        nrm = np.linalg.norm(x) or 1.0
+    j = int(np.argmax(np.abs(wq)))
+    phase = q[j] / abs(q[j]) if q[j] != 0 else 1.0
+    return x / (nrm * phase)
+
+
+def _whirl(q: np.ndarray) -> dict[str, float]:
+    out = {}
+    for g, (c, s) in _CYCLIC.items():
+        fwd = abs(q[c] + 1j * q[s]) ** 2
+        bwd = abs(q[c] - 1j * q[s]) ** 2
+        out[g] = float(fwd / (fwd + bwd)) if fwd + bwd > 0 else 0.5
+    return out
+
+
+def _zero_basis(V: np.ndarray, n: int) -> list[np.ndarray]:
+    """Rotate a basis of a (near-)null eigenspace towards single degrees of freedom (see module doc)."""
+    k = V.shape[1]
+    Vn = V / np.linalg.norm(V, axis=0)
+    U, s, _ = np.linalg.svd(Vn, full_matrices=False)
+    r = max(1, int(np.sum(s > 1e-6 * s[0])))
+    Q = U[:, :r]
+    basis: list[np.ndarray] = []
+    for _ in range(r):
+        rows = np.linalg.norm(Q[:n], axis=1)
+        j = int(np.argmax(rows))
+        v = Q @ Q[j].conj()
+        v = v / np.linalg.norm(v)
+        basis.append(v)
+        Qd = Q - np.outer(v, v.conj() @ Q)
+        U2, s2, _ = np.linalg.svd(Qd, full_matrices=False)
+        Q = U2[:, : Q.shape[1] - 1]
+        if Q.shape[1] == 0:
+            break
+    # defective cluster (rank r < k): the extra roots share the eigenvectors found
+    return [basis[i % len(basis)] for i in range(k)]
+
+
+def _leftover_name(mode: Mode) -> str:
+    shares = {g: mode.share(g) for g in ("flap", "lag", "roll", "pitch")}
+    group = max(shares, key=shares.get)
+    if mode.kind == "oscillatory" and mode.share("body") > max(shares["flap"], shares["lag"]):
+        group = "body"
+    return f"{group}_{mode.kind}"
+
+
+def _score(mode: Mode, name: str, omega: float) -> float:
+    if _NAME_KIND[name] != mode.kind:
+        return -math.inf
+    group, _, kind = name.partition("_")
+    if kind in ("subsidence", "attitude"):
+        return mode.share(group)
+    w = mode.imag
+    prog = mode.whirl[group] if w > omega else 0.0
+    frac = prog if kind == "progressive" else 1.0 - prog
+    return mode.share(group) * frac
+
+
+def _name_modes(modes: list[Mode], omega: float, min_score: float) -> list[Mode]:
+    names = list(MODE_NAMES)
+    S = np.array([[_score(m, n, omega) for n in names] for m in modes]) if modes else np.zeros((0, 8))
+    big = 1e6
+    cost = np.where(np.isfinite(S), -S, big)
+    rows, cols = linear_sum_assignment(cost)
+    named: dict[int, str] = {}
+    for i, j in zip(rows, cols):
+        if np.isfinite(S[i, j]) and S[i, j] >= min_score:
+            named[i] = names[j]
+    used = set(named.values())
+    out = []
+    # left-overs by increasing |lambda| for deterministic suffixes
+    rest = sorted((i for i in range(len(modes)) if i not in named), key=lambda i: abs(modes[i].eigenvalue))
+    for i in rest:
+        base = _leftover_name(modes[i])
+        name, k = base, 1
+        while name in used:
+            k += 1
+            name = f"{base}_{k}"
+        used.add(name)
+        named[i] = name
+    for i, m in enumerate(modes):
+        out.append(replace(m, name=named[i]))
+    return out
+
+
+def modes_from_state_matrix(A: np.ndarray, omega: float, weights: Sequence[float], *,
+                            zero_tol: float | None = None, min_score: float = 0.05) -> ModeSet:
+    """Named modes of a first-order system ``x' = A x`` with ``x = [q, dq/dt]`` (seconds).
+
+    Parameters
+    ----------
+    A : ndarray, shape (12, 12)
+        State matrix in seconds; ``q`` in the order of :data:`DOFS`.
+    omega : float
+        Rotor speed, rad/s (the whirl rule compares fixed-frame frequencies with it).
+    weights : array_like, shape (6,)
+        Energy weights of the degrees of freedom (``|diag M|``).
+    zero_tol : float, optional
+        Roots with ``|lambda| <= zero_tol`` (rad/s) are zero roots; default ``1e-5 * omega``.
+    min_score : float
+        Smallest assignment score (module docstring) accepted for a reference name.
+
+    Returns
+    -------
+    ModeSet
+    """
+    A = np.asarray(A, dtype=float)
+    n = len(DOFS)
+    if A.shape != (2 * n, 2 * n):
+        raise ValueError(f"state matrix must be {2 * n}x{2 * n}, got shape {A.shape}")
+    if not np.all(np.isfinite(A)):
+        raise ValueError("state matrix has non-finite entries")
+    omega = float(omega)
+    if not omega > 0:
+        raise ValueError(f"omega must be > 0 rad/s, got {omega!r}")
+    weights = np.asarray(weights, dtype=float)
+    if zero_tol is None:
+        zero_tol = 1e-5 * omega
+    lam, V = np.linalg.eig(A)
+    zero = np.abs(lam) <= zero_tol
+    entries: list[tuple[complex, np.ndarray, str]] = []
+    if zero.any():
+        idx = np.flatnonzero(zero)
+        idx = idx[np.argsort(np.abs(lam[idx]), kind="stable")]
+        for l, v in zip(lam[idx], _zero_basis(V[:, idx], n)):
+            entries.append((complex(l), v, "zero"))
+    for i in np.flatnonzero(~zero):
+        l = complex(lam[i])
+        if abs(l.imag) <= _REAL_TOL * abs(l):
+            entries.append((complex(l.real, 0.0), V[:, i].real.astype(complex), "real"))
+        elif l.imag > 0:
+            entries.append((l, V[:, i], "oscillatory"))
+    modes = []
+    for l, v, kind in entries:
+        v = _normalise(np.asarray(v, dtype=complex), weights)
+        v.setflags(write=False)
+        q = v[:n]
+        p = _participation(q, weights)
+        mag = abs(l)
+        if kind == "zero":
+            freq, damp = 0.0, 0.0
+        elif kind == "real":
+            freq, damp = 0.0, (-1.0 if l.real > 0 else 1.0)
+        else:
+            freq, damp = l.imag / (2 * math.pi), -l.real / mag
+        modes.append(Mode("", l, float(freq), float(damp), v, dict(zip(DOFS, map(float, p))), kind,
+                          _whirl(q)))
+    return ModeSet(_name_modes(modes, omega, min_score), omega, weights)
+
+
+def modes_from_matrices(M, C, K, omega: float, **kwargs) -> ModeSet:
+    """Named modes of ``M q'' + C q' + K q = 0`` (non-dimensional, ``' = d/dpsi``, ``psi = omega t``).
+
+    Parameters
+    ----------
+    M, C, K : array_like, shape (6, 6)
+        Non-dimensional matrices, ``q`` in the order of :data:`DOFS`.
+    omega : float
+        Rotor speed, rad/s; eigenvalues are returned in rad/s (``s = omega * s_psi``).
+    **kwargs
+        ``zero_tol``, ``min_score``: see :func:`modes_from_state_matrix`.
+    """
+    M, C, K = (np.asarray(X, dtype=float) for X in (M, C, K))
+    n = len(DOFS)
+    for nm, X in (("M", M), ("C", C), ("K", K)):
+        if X.shape != (n, n):
+            raise ValueError(f"{nm} must be {n}x{n}, got shape {X.shape}")
+    return modes_from_state_matrix(_state_matrix(M, C, K, float(omega)), omega, _weights_from_mass(M),
+                                   **kwargs)
+
+
+def compute_modes(vehicle, *, zero_tol: float | None = None, min_score: float = 0.05) -> ModeSet:
+    """Every eigenvalue of a :class:`rpcsym.Rotorcraft`, as named modes.
+
+    Parameters
+    ----------
+    vehicle : Rotorcraft
+        The vehicle; its ``state_space()`` gives the 12-state matrix and its ``M`` the energy weights.
+    zero_tol : float, optional
+        Roots with ``|lambda| <= zero_tol`` (rad/s) are zero (attitude) roots; default ``1e-5 * Omega``.
+    min_score : float
+        Smallest assignment score accepted for a reference name (see the module docstring).
+
+    Returns
+    -------
+    ModeSet
+        One :class:`Mode` per complex pair and per real root (12 eigenvalues in all), named by the
+        rule of the module docstring, iterated in the order of :data:`MODE_NAMES`.
+    """
+    A = vehicle.state_space()[0]
+    return modes_from_state_matrix(A, vehicle.params.omega, _weights_from_mass(vehicle.M),
+                                   zero_tol=zero_tol, min_score=min_score)
+
+
+# ----------------------------------------------------------------------------------------------
+# tracking
+
+
+def mac(a: np.ndarray, b: np.ndarray) -> float:
+    """Modal assurance criterion ``|a^H b|^2 / ((a^H a)(b^H b))`` between two (complex) vectors."""
+    a = np.asarray(a, dtype=complex)
+    b = np.asarray(b, dtype=complex)
+    den = np.vdot(a, a).real * np.vdot(b, b).real
+    if den == 0:
+        return 0.0
+    return float(abs(np.vdot(a, b)) ** 2 / den)
+
+
+class ModeTracks(Mapping[str, np.ndarray]):
+    """Eigenvalues (rad/s) of each tracked mode along a sweep: ``tracks[name]`` is a complex array.
+
+    A step where a mode is absent (root structure changed) holds ``nan + nan j``.
+
+    Attributes
+    ----------
+    modesets : list of ModeSet
+        The mode sets of the sweep, relabelled with the tracked names.
+    """
+
+    def __init__(self, tracks: dict[str, np.ndarray], modesets: list[ModeSet]):
+        self._tracks = tracks
+        self.modesets = modesets
+
+    def __getitem__(self, name: str) -> np.ndarray:
+        try:
+            return self._tracks[name]
+        except KeyError:
+            raise KeyError(f"no tracked mode {name!r}; modes: {', '.join(self._tracks)}") from None
+
+    def __iter__(self):
+        return iter(self._tracks)
+
+    def __len__(self) -> int:
+        return len(self._tracks)
+
+    def __repr__(self) -> str:
+        return f"ModeTracks({len(self.modesets)} steps: {', '.join(self._tracks)})"
+
+    def freq_hz(self, name: str) -> np.ndarray:
+        """Frequency (Hz) of one tracked mode at every step (0 where the root is real)."""
+        return np.abs(self[name].imag) / (2 * np.pi)
+
+    def damping(self, name: str) -> np.ndarray:
+        """Damping ratio of one tracked mode at every step (0 where it is a zero root)."""
+        lam = self[name]
+        mag = np.abs(lam)
+        with np.errstate(invalid="ignore", divide="ignore"):
+            d = np.where(mag > 0, -lam.real / mag, 0.0)
+        for k, ms in enumerate(self.modesets):
+            m = ms.get(name)
+            if m is not None and m.kind == "zero":
+                d[k] = 0.0
+        return d
+
+
+def _shape(mode: Mode, weights: np.ndarray) -> np.ndarray:
+    return np.sqrt(weights) * mode.q
+
+
+def track_modes(items: Iterable, *, min_mac: float = 0.1) -> ModeTracks:
+    """Keep mode names attached to the same physical mode through a parameter sweep.
+
+    The names of the first step are kept (its own naming, or any labels given to it, e.g. by
+    :meth:`ModeSet.renamed`). At each later step the modes are matched one-to-one with the modes of
+    the previous steps (the last known shape of every name seen so far) by maximising the similarity
+    ``MAC(sqrt(w) q_prev, sqrt(w) q) * exp(-|lambda_prev - lambda| / (0.5 (|lambda_prev| + |lambda|)
+    + 0.01 Omega))``: the energy-weighted modal assurance criterion times an eigenvalue-proximity
+    factor (which separates an attitude root from a subsidence of the same axis). Exact ties are
+    broken in favour of the step's own naming. A mode with no match (more roots than before, or a
+    similarity below ``min_mac``) keeps its own name, suffixed if that name is taken.
+
+    Parameters
+    ----------
+    items : iterable of Rotorcraft or ModeSet
+        The successive steps of the sweep (small steps give reliable tracking).
+    min_mac : float
+        Smallest similarity accepted for a match.
+
+    Returns
+    -------
+    ModeTracks
+        ``tracks[name]`` is the array of eigenvalues (rad/s, ``Im >= 0`` member) at every step.
+    """
+    sets: list[ModeSet] = []
+    for it in items:
+        sets.append(it if isinstance(it, ModeSet) else compute_modes(it))
+    if not sets:
+        raise ValueError("track_modes needs at least one vehicle or ModeSet")
+    nsteps = len(sets)
+    first = sets[0]
+    ref: dict[str, tuple[np.ndarray, complex]] = {m.name: (_shape(m, first.weights), m.eigenvalue) for m in first}
+    tracks: dict[str, np.ndarray] = {}
+
+    def _store(name, k, lam):
+        if name not in tracks:
+            tracks[name] = np.full(nsteps, complex(np.nan, np.nan))
+        tracks[name][k] = lam
+
+    for m in first:
+        _store(m.name, 0, m.eigenvalue)
+    out_sets = [first]
+    for k in range(1, nsteps):
+        cur = sets[k]
+        ref_names = list(ref)
+        modes = list(cur)
+        scale_extra = 0.01 * cur.omega
+        S = np.zeros((len(ref_names), len(modes)))
+        for i, rn in enumerate(ref_names):
+            shape_prev, lam_prev = ref[rn]
+            for j, m in enumerate(modes):
+                d = abs(lam_prev - m.eigenvalue) / (0.5 * (abs(lam_prev) + abs(m.eigenvalue)) + scale_extra)
+                S[i, j] = mac(shape_prev, _shape(m, cur.weights)) * math.exp(-d)
+                if rn == m.name:
+                    S[i, j] += 1e-9
+        rows, cols = linear_sum_assignment(-S)
+        mapping: dict[str, str] = {}
+        used: set[str] = set()
+        for i, j in zip(rows, cols):
+            if S[i, j] >= min_mac:
+                mapping[modes[j].name] = ref_names[i]
+                used.add(ref_names[i])
+        for m in modes:
+            if m.name not in mapping:
+                base, name, n = m.name, m.name, 1
+                while name in used or name in ref:
+                    n += 1
+                    name = f"{base}_{n}"
+                mapping[m.name] = name
+                used.add(name)
+        relabelled = ModeSet([replace(m, name=mapping[m.name]) for m in modes], cur.omega, cur.weights)
+        for m in relabelled:
+            _store(m.name, k, m.eigenvalue)
+            ref[m.name] = (_shape(m, cur.weights), m.eigenvalue)
+        out_sets.append(relabelled)
+    return ModeTracks(tracks, out_sets)
