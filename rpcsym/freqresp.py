@@ -1,0 +1,258 @@
+"""Bode and Nyquist responses of the loop H_nom, as result objects with ``.plot()`` (python-control style)."""
+from __future__ import annotations
+
+import math
+import operator
+from dataclasses import dataclass
+
+import numpy as np
+
+__all__ = ["frequency_grid", "BodeResponse", "NyquistResponse", "bode_response", "nyquist_response"]
+
+
+def _positive_finite(name: str, value, unit: str) -> float:
+    try:
+        x = float(value)
+    except (TypeError, ValueError):
+        raise ValueError(f"{name}: value {value!r} is not a number") from None
+    if not math.isfinite(x) or x <= 0:
+        raise ValueError(f"{name}: value {x!r} outside the allowed range (0, inf) ({unit})")
+    return x
+
+
+def _count(name: str, value, minimum: int = 2) -> int:
+    try:
+        n = operator.index(value)
+    except TypeError:
+        raise ValueError(f"{name}: value {value!r} must be a whole number >= {minimum}") from None
+    if n < minimum:
+        raise ValueError(f"{name}: value {n!r} outside the allowed range [{minimum}, inf)")
+    return n
+
+
+def frequency_grid(f_min_hz: float = 0.1, f_max_hz: float = 20.0, n: int = 2000) -> np.ndarray:
+    """``n`` logarithmically spaced frequencies in Hz from ``f_min_hz`` to ``f_max_hz`` (both included).
+
+    Raises
+    ------
+    ValueError
+        ``f_min_hz`` or ``f_max_hz`` not positive and finite, ``f_max_hz <= f_min_hz`` (empty range),
+        ``n`` not a whole number >= 2.
+    """
+    lo = _positive_finite("f_min_hz", f_min_hz, "Hz")
+    hi = _positive_finite("f_max_hz", f_max_hz, "Hz")
+    if not hi > lo:
+        raise ValueError(f"f_max_hz: value {hi!r} must exceed f_min_hz = {lo!r} (empty frequency range)")
+    n = _count("n", n)
+    return np.geomspace(lo, hi, n)
+
+
+def _checked_frequencies(f_hz, f_min_hz, f_max_hz, n) -> np.ndarray:
+    if f_hz is None:
+        return frequency_grid(f_min_hz, f_max_hz, n)
+    f = np.asarray(f_hz)
+    if np.iscomplexobj(f) or not np.issubdtype(f.dtype, np.number):
+        raise ValueError("f_hz: frequencies must be real numbers (Hz)")
+    f = np.atleast_1d(f.astype(float))
+    if f.ndim != 1 or f.size < 1:
+        raise ValueError("f_hz: expected a non-empty 1-D array of frequencies (Hz)")
+    if not np.all(np.isfinite(f)) or np.any(f <= 0):
+        raise ValueError("f_hz: frequencies must be finite and > 0 (Hz)")
+    return f
+
+
+def _label(loop, label):
+    if label is not None:
+        return label
+    pilot = getattr(loop, "pilot", None)
+    return getattr(pilot, "name", None)
+
+
+@dataclass(frozen=True, eq=False)
+class BodeResponse:
+    """Frequency response of ``H_nom(jw)``.
+
+    Attributes
+    ----------
+    freq_hz : ndarray
+        Frequencies (Hz).
+    response : ndarray, complex
+        ``H_nom(j 2 pi f)``, dimensionless.
+    label : str or None
+        Legend label.
+    """
+
+    freq_hz: np.ndarray
+    response: np.ndarray
+    label: str | None = None
+
+    @property
+    def omega(self) -> np.ndarray:
+        """Angular frequencies (rad/s)."""
+        return 2 * np.pi * self.freq_hz
+
+    @property
+    def magnitude(self) -> np.ndarray:
+        """``|H_nom|`` (-)."""
+        return np.abs(self.response)
+
+    @property
+    def magnitude_db(self) -> np.ndarray:
+        """``20 log10 |H_nom|`` (dB)."""
+        return 20 * np.log10(np.abs(self.response))
+
+    @property
+    def phase_deg(self) -> np.ndarray:
+        """Unwrapped phase of ``H_nom`` (deg), principal value at the first frequency."""
+        return np.degrees(np.unwrap(np.angle(self.response)))
+
+    def plot(self, axes=None, db: bool = False, emphasise: bool = False, **kwargs):
+        """Magnitude and phase against frequency.
+
+        Parameters
+        ----------
+        axes : (Axes, Axes), optional
+            Magnitude and phase axes; default a new figure with two rows.
+        db : bool
+            Magnitude in dB instead of a logarithmic absolute scale.
+        emphasise : bool
+            Draw a thick line (the nominal case of a study).
+        **kwargs
+            Passed to ``Axes.plot`` (``color``, ``linestyle``, ``label``...).
+
+        Returns
+        -------
+        (Axes, Axes)
+        """
+        import matplotlib.pyplot as plt
+
+        if axes is None:
+            _, axes = plt.subplots(2, 1, sharex=True, figsize=(7, 6))
+        ax_mag, ax_ph = axes
+        kwargs.setdefault("label", self.label)
+        if emphasise:
+            kwargs.setdefault("linewidth", 2.5)
+        if db:
+            ax_mag.semilogx(self.freq_hz, self.magnitude_db, **kwargs)
+            ax_mag.set_ylabel("|H_nom| (dB)")
+        else:
+            ax_mag.loglog(self.freq_hz, self.magnitude, **kwargs)
+            ax_mag.set_ylabel("|H_nom| (-)")
+        kwargs.pop("label", None)
+        ax_ph.semilogx(self.freq_hz, self.phase_deg, **kwargs)
+        ax_ph.set_ylabel("arg H_nom (deg)")
+        ax_ph.set_xlabel("frequency (Hz)")
+        for ax in axes:
+            ax.grid(True, which="both", alpha=0.3)
+        if ax_mag.get_legend_handles_labels()[0]:
+            ax_mag.legend()
+        return axes
+
+
+@dataclass(frozen=True, eq=False)
+class NyquistResponse:
+    """The delayed loop ``L(jw) = G exp(-j w tau) H_nom(jw)`` for ``w > 0``.
+
+    Attributes
+    ----------
+    freq_hz : ndarray
+        Frequencies (Hz).
+    response : ndarray, complex
+        ``L(j 2 pi f)``.
+    gain, delay_s : float
+        ``G_Y`` (-) and ``tau_Y`` (s).
+    label : str or None
+        Legend label.
+    """
+
+    freq_hz: np.ndarray
+    response: np.ndarray
+    gain: float
+    delay_s: float
+    label: str | None = None
+
+    def plot(self, ax=None, mirror: bool = True, **kwargs):
+        """The Nyquist curve (solid for w > 0, dashed mirror for w < 0) and the critical point -1.
+
+        Parameters
+        ----------
+        ax : Axes, optional
+        mirror : bool
+            Also draw the complex-conjugate branch (negative frequencies).
+        **kwargs
+            Passed to ``Axes.plot``.
+
+        Returns
+        -------
+        Axes
+        """
+        import matplotlib.pyplot as plt
+
+        if ax is None:
+            _, ax = plt.subplots(figsize=(6, 6))
+        label = kwargs.pop("label", self.label)
+        if label is None:
+            label = f"G_Y = {self.gain:g}, tau_Y = {1e3 * self.delay_s:g} ms"
+        (line,) = ax.plot(self.response.real, self.response.imag, label=label, **kwargs)
+        if mirror:
+            ax.plot(self.response.real, -self.response.imag, linestyle="--", color=line.get_color(),
+                    linewidth=line.get_linewidth() * 0.6)
+        ax.plot([-1.0], [0.0], "r+", markersize=12, markeredgewidth=2, label="critical point -1")
+        ax.set_xlabel("Re L(jw) (-)")
+        ax.set_ylabel("Im L(jw) (-)")
+        ax.axhline(0, color="0.6", linewidth=0.5)
+        ax.axvline(0, color="0.6", linewidth=0.5)
+        ax.set_aspect("equal", adjustable="datalim")
+        ax.grid(True, alpha=0.3)
+        ax.legend()
+        return ax
+
+
+def bode_response(loop, f_hz=None, f_min_hz: float = 0.1, f_max_hz: float = 20.0, n: int = 2000,
+                  label: str | None = None) -> BodeResponse:
+    """Bode response of a loop's ``H_nom``.
+
+    Parameters
+    ----------
+    loop : rpcsym.Loop
+    f_hz : array_like, optional
+        Frequencies in Hz (> 0); default ``n`` log-spaced points from ``f_min_hz`` to ``f_max_hz``.
+    f_min_hz, f_max_hz : float
+        Frequency range (Hz) when ``f_hz`` is not given.
+    n : int
+        Number of frequencies (>= 2).
+    label : str, optional
+        Legend label (default the pilot's name).
+
+    Raises
+    ------
+    ValueError
+        Empty or non-positive frequency range, ``n < 2``.
+    """
+    f = _checked_frequencies(f_hz, f_min_hz, f_max_hz, n)
+    return BodeResponse(f, loop.frequency_response(2 * np.pi * f), _label(loop, label))
+
+
+def nyquist_response(loop, gain: float = 1.0, delay: float = 0.0, f_hz=None, f_min_hz: float = 0.01,
+                     f_max_hz: float = 100.0, n: int = 20000, label: str | None = None) -> NyquistResponse:
+    """Nyquist curve of the delayed loop ``G exp(-s tau) H_nom(s)`` on ``s = jw``, delay applied exactly.
+
+    Parameters
+    ----------
+    loop : rpcsym.Loop
+    gain : float
+        ``G_Y`` > 0.
+    delay : float
+        ``tau_Y`` >= 0 (s).
+    f_hz, f_min_hz, f_max_hz, n, label
+        As in :func:`bode_response` (wider default range, so the curve closes near the origin).
+
+    Raises
+    ------
+    ValueError
+        Non-positive gain, negative delay, bad frequencies.
+    """
+    G = _positive_finite("gain", gain, "-")
+    f = _checked_frequencies(f_hz, f_min_hz, f_max_hz, n)
+    L = G * loop.frequency_response(2 * np.pi * f, delay=delay)
+    return NyquistResponse(f, L, G, float(delay), label)

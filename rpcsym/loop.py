@@ -1,0 +1,170 @@
+"""The pilot-vehicle loop transfer function H_nom (MODEL.md section 4, Eq. 6 and Eq. 10).
+
+    H_nom(s) = -G_1C H_PP(s) [H_YC(s) + C_XY (G_1S/G_1C) H_YS(s)] / g
+             = -H_PP(s) [G_1C H_YC(s) + C_XY G_1S H_YS(s)] / g
+
+with the gearings G_1C, G_1S converted from deg/% to rad/%, H_YC, H_YS in (m/s^2)/rad, H_PP in %/g and
+g = 9.81 m/s^2: H_nom is dimensionless (%/%, equivalently rad/rad). The second form is used, so
+``g1c = 0`` is allowed. The uncertainty operator ``K(s) = G_Y exp(-s tau_Y)`` closes the loop as a
+negative feedback: the closed loop is marginally stable where ``G_Y exp(-j w tau_Y) H_nom(jw) = -1``.
+"""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from .pilot import G_ACCEL, Pilot
+from .transfer import StateSpaceResponse, as_complex_frequencies
+
+__all__ = ["Loop", "loop"]
+
+
+def _finite(name: str, value) -> float:
+    try:
+        x = float(value)
+    except (TypeError, ValueError):
+        raise ValueError(f"{name}: value {value!r} is not a number") from None
+    if not math.isfinite(x):
+        raise ValueError(f"{name}: value {x!r} is not finite; allowed range (-inf, inf)")
+    return x
+
+
+class Loop:
+    """The nominal loop ``H_nom(s)`` of one vehicle and one pilot.
+
+    Use :func:`loop` to build one. Signal flow: the loop input ``u`` is the lateral stick deflection
+    (%) that reaches the flight controls (the output of ``K(s)``); the controls set ``theta_1c = G_1C u``
+    and ``theta_1s = C_XY G_1S u`` (rad); the vehicle responds with the seat acceleration a_Y; the pilot
+    with the stick deflection ``delta_Y = H_PP a_Y / g``; the loop output is ``y = -delta_Y`` (%), so
+    that ``y = H_nom u`` and the closed loop is ``u = -K y``.
+
+    Attributes
+    ----------
+    vehicle : rpcsym.Rotorcraft
+    pilot : rpcsym.Pilot
+    cxy, g1c, g1s : float
+        Cross-coupling C_XY (-) and gearings (deg/%).
+    """
+
+    def __init__(self, vehicle, pilot: Pilot, cxy: float = 0.0, g1c: float | None = None,
+                 g1s: float | None = None):
+        if not isinstance(pilot, Pilot):
+            raise ValueError(f"pilot: expected an rpcsym.Pilot (e.g. rpcsym.pilot(1)), got {type(pilot).__name__}")
+        params = getattr(vehicle, "params", None)
+        if g1c is None:
+            if params is None:
+                raise ValueError("g1c: the vehicle has no params; give g1c (deg/%) explicitly")
+            g1c = params.g1c
+        if g1s is None:
+            if params is None:
+                raise ValueError("g1s: the vehicle has no params; give g1s (deg/%) explicitly")
+            g1s = params.g1s
+        self.vehicle = vehicle
+        self.pilot = pilot
+        self.cxy = _finite("cxy", cxy)
+        self.g1c = _finite("g1c", g1c)
+        self.g1s = _finite("g1s", g1s)
+        A, B, C, D = (np.asarray(m, dtype=float) for m in vehicle.state_space())
+        if B.shape[1] != 2 or C.shape[0] != 1:
+            raise ValueError(f"vehicle: state_space() must have 2 inputs and 1 output, got "
+                             f"{B.shape[1]} inputs and {C.shape[0]} outputs")
+        # stick (%) -> [theta_1c, theta_1s] (rad)
+        self._gearing = np.array([[math.radians(self.g1c)], [self.cxy * math.radians(self.g1s)]])
+        self._vehicle_ss = (A, B @ self._gearing, C, D @ self._gearing)
+        self._vehicle_eval = StateSpaceResponse(*self._vehicle_ss)
+
+    def __repr__(self) -> str:
+        return (f"Loop({self.vehicle!r}, {self.pilot.name}, cxy={self.cxy:g}, g1c={self.g1c:g} deg/%, "
+                f"g1s={self.g1s:g} deg/%)")
+
+    # --- evaluation --------------------------------------------------------------------------
+    def vehicle_response(self, s) -> np.ndarray:
+        """Seat acceleration per stick deflection through the gearing, (m/s^2)/%: ``G_1C H_YC + C_XY G_1S H_YS``."""
+        return self._vehicle_eval.siso(s)
+
+    def response(self, s) -> np.ndarray:
+        """``H_nom(s)`` (dimensionless) at complex ``s`` in rad/s; the result has the shape of ``s``."""
+        s = as_complex_frequencies(s)
+        return -self.pilot.response(s) * self._vehicle_eval.siso(s) / G_ACCEL
+
+    def frequency_response(self, w_rad_s, delay: float = 0.0) -> np.ndarray:
+        """``H_nom(jw) exp(-j w delay)`` at real angular frequencies.
+
+        Parameters
+        ----------
+        w_rad_s : float or array_like
+            Angular frequencies in rad/s (real, finite).
+        delay : float
+            Pure time delay in s, >= 0, applied exactly.
+
+        Raises
+        ------
+        ValueError
+            Non-real or non-finite frequencies, negative or non-finite delay.
+        """
+        w = np.asarray(w_rad_s)
+        if np.iscomplexobj(w) or not np.issubdtype(w.dtype, np.number):
+            raise ValueError("w_rad_s: frequencies must be real numbers (rad/s)")
+        w = w.astype(float)
+        if not np.all(np.isfinite(w)):
+            raise ValueError("w_rad_s: frequencies must be finite (rad/s)")
+        tau = _finite("delay", delay)
+        if tau < 0:
+            raise ValueError(f"delay: value {tau!r} outside the allowed range [0, inf) (s)")
+        H = self.response(1j * w)
+        if tau:
+            H = H * np.exp(-1j * w * tau)
+        return H
+
+    def state_space(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """The series connection vehicle -> pilot as one SISO state space with ``H_nom = C (sI-A)^-1 B + D``.
+
+        Input: the stick deflection reaching the controls (%, the output of ``K(s)``). Output: minus the
+        pilot's stick deflection (%). State ``[x_vehicle (12), x_pilot (3)]`` with the vehicle state of
+        :meth:`rpcsym.Rotorcraft.state_space` and the pilot state of :meth:`rpcsym.Pilot.state_space`.
+
+        Returns
+        -------
+        A, B, C, D : ndarray
+            Shapes (n+3, n+3), (n+3, 1), (1, n+3), (1, 1); n = 12 for the 6-DOF vehicle.
+        """
+        Av, Bv, Cv, Dv = self._vehicle_ss
+        Ap, Bp, Cp, Dp = self.pilot.state_space()
+        n, k = Av.shape[0], Ap.shape[0]
+        A = np.zeros((n + k, n + k))
+        A[:n, :n] = Av
+        A[n:, :n] = Bp @ Cv / G_ACCEL
+        A[n:, n:] = Ap
+        B = np.vstack([Bv, Bp @ Dv / G_ACCEL])
+        C = -np.hstack([Dp @ Cv / G_ACCEL, Cp])
+        D = -Dp @ Dv / G_ACCEL
+        return A, B, C, D
+
+
+def loop(vehicle, pilot: Pilot, cxy: float = 0.0, g1c: float | None = None, g1s: float | None = None) -> Loop:
+    """The nominal loop transfer function H_nom of a vehicle flown by a pilot.
+
+    Parameters
+    ----------
+    vehicle : rpcsym.Rotorcraft
+        The vehicle (its ``state_space()`` is used once).
+    pilot : rpcsym.Pilot
+        E.g. ``rpcsym.pilot(1)``.
+    cxy : float
+        Longitudinal/lateral stick cross-coupling C_XY (Eq. 10); 0 gives Eq. 6.
+    g1c, g1s : float, optional
+        Stick gearings in deg/%; default ``vehicle.params.g1c`` and ``vehicle.params.g1s``.
+
+    Returns
+    -------
+    Loop
+
+    Examples
+    --------
+    >>> import rpcsym
+    >>> L = rpcsym.loop(rpcsym.Rotorcraft(), rpcsym.pilot(1))
+    >>> L.response(2j * 3.1416 * 2.2).shape
+    ()
+    """
+    return Loop(vehicle, pilot, cxy=cxy, g1c=g1c, g1s=g1s)
