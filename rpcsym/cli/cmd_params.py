@@ -1,0 +1,53 @@
+"""``rpcsym params``: every model parameter with value, unit, meaning, source and status."""
+from __future__ import annotations
+
+import argparse
+
+from rpcsym.cli.common import (TRIM_OUTPUTS, add_json_argument, add_params_arguments, format_table, parse_set,
+                               params_from_args, print_json)
+from rpcsym.parameters import NAMES, SPEC_BY_NAME
+
+NAME = "params"
+HELP = "list every parameter: value, unit, meaning, source, status"
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    """``[--set NAME=VALUE ...] [--params FILE.toml] [--json]``."""
+    add_params_arguments(parser)
+    add_json_argument(parser)
+
+
+def parameter_records(params, changed: dict[str, float] | None = None) -> list[dict]:
+    """One ``dict`` per parameter (canonical order): name, value, unit, meaning, source, status,
+    plausible (``[lo, hi]`` or ``None``) and the allowed range as text.
+
+    ``changed`` holds the ``--set`` values: those parameters are reported with source ``--set`` and
+    status ``user``; when ``ct_sigma`` is among them, the trim outputs not set explicitly are reported
+    as ``trim`` at the new ``ct_sigma`` (``Params.replace`` keeps the data-file source otherwise).
+    """
+    changed = dict(changed or {})
+    out = []
+    for name in NAMES:
+        info = params.info(name)
+        source, status = info.source, info.status
+        if name in changed:
+            source, status = "--set", "user"
+        elif "ct_sigma" in changed and name in TRIM_OUTPUTS:
+            source, status = f"hover trim at ct_sigma = {params.ct_sigma:g} (rpcsym.trim)", "trim"
+        out.append({
+            "name": name, "value": info.value, "unit": info.unit, "meaning": info.meaning,
+            "source": source, "status": status,
+            "plausible": list(info.plausible) if info.plausible else None,
+            "range": SPEC_BY_NAME[name].range_text(),
+        })
+    return out
+
+
+def run(args: argparse.Namespace) -> int:
+    records = parameter_records(params_from_args(args), parse_set(args.set))
+    if args.json:
+        print_json({"parameters": records})
+        return 0
+    rows = [(r["name"], f"{r['value']:.6g}", r["unit"], r["status"], r["source"], r["meaning"]) for r in records]
+    print(format_table(("name", "value", "unit", "status", "source", "meaning"), rows))
+    return 0
