@@ -1,0 +1,34 @@
+"""``rpcsym report``: the complete BO105 analysis (modes, trim, every study) written to a folder."""
+from __future__ import annotations
+
+import argparse
+import sys
+
+from rpcsym.cli.common import add_params_arguments, params_from_args
+
+NAME = "report"
+HELP = "write the full analysis (modes vs Tables 2/3, trim, all studies, index.md) to a folder"
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    """``[--out DIR] [--quick] [--study NAME ...] [--no-progress] [--set ...] [--params FILE.toml]``."""
+    parser.add_argument("--out", default="report", metavar="DIR", help="output folder (default: report)")
+    parser.add_argument("--quick", action="store_true",
+                        help="coarse grids and low-resolution figures (a preview; used by the tests)")
+    parser.add_argument("--study", action="append", default=None, metavar="NAME",
+                        help="run only this study (repeatable; default all)")
+    parser.add_argument("--no-progress", action="store_true", help="no progress bar on stderr")
+    add_params_arguments(parser)
+
+
+def run(args: argparse.Namespace) -> int:
+    """Write the report and print the path of its index."""
+    from rpcsym import studies as st
+    from rpcsym.report import ReportOptions, write_report
+
+    names = tuple(st.get_study(n).name for n in args.study) if args.study else None
+    options = ReportOptions.quick(names) if args.quick else ReportOptions(studies=names)
+    params = params_from_args(args)
+    index = write_report(args.out, params=params, options=options, progress=not args.no_progress)
+    print(index)
+    return 0

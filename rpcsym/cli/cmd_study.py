@@ -1,0 +1,63 @@
+"""``rpcsym study NAME|all``: the sensitivity studies of MODEL.md section 8 (stability map and Bode plot)."""
+from __future__ import annotations
+
+import argparse
+import sys
+
+from rpcsym.cli.common import add_json_argument, add_params_arguments, params_from_args, print_json
+
+NAME = "study"
+HELP = "run a sensitivity study (or all): stability-map and Bode figure, JSON/CSV curves, summary"
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    """``NAME|all [--out DIR] [--n N] [--set ...] [--params FILE.toml] [--json] [--list]``."""
+    from rpcsym.studies import DEFAULT_N_FREQ
+
+    parser.add_argument("name", nargs="?", default=None, metavar="NAME",
+                        help="study name, or 'all' (see --list)")
+    parser.add_argument("--out", default=None, metavar="DIR",
+                        help="write study_<NAME>.png, <NAME>.json and CSV curves into DIR (created if needed)")
+    parser.add_argument("--n", type=int, default=DEFAULT_N_FREQ, metavar="N",
+                        help=f"frequency points of each map over 0.1-20 Hz (default {DEFAULT_N_FREQ})")
+    parser.add_argument("--list", action="store_true", help="list the studies and exit")
+    add_params_arguments(parser)
+    add_json_argument(parser)
+
+
+def run(args: argparse.Namespace) -> int:
+    """Print the summary of each study (table, or ``--json``: summary rows per study); write files to ``--out``."""
+    from rpcsym import studies as st
+
+    if args.list or args.name is None:
+        for s in st.STUDIES:
+            print(f"{s.name:<18s} {s.section:<5s} {s.title}")
+        return 0 if args.list else 2
+    names = st.study_names() if args.name == "all" else (st.get_study(args.name).name,)
+    if args.n < 20:
+        raise ValueError(f"--n {args.n}: at least 20 frequency points are needed")
+    params = params_from_args(args)
+    out = None
+    if args.out:
+        from rpcsym.report import check_output_folder
+
+        out = check_output_folder(args.out)
+    collected = {}
+    for name in names:
+        res = st.run_study(name, base=params, n=args.n)
+        if out is not None:
+            from rpcsym.figures import save
+
+            save(res.plot(), out / f"study_{name}.png")
+            res.to_json(out / f"{name}.json")
+            res.write_csv(out)
+        if args.json:
+            collected[name] = res.summary()
+        else:
+            print(res.summary_table())
+            print()
+    if args.json:
+        print_json(collected)
+    if out is not None and not args.json:
+        print(f"files written to {out}", file=sys.stderr)
+    return 0

@@ -1,0 +1,45 @@
+"""``rpcsym trim``: hover trim (coning, collective, inflow, profile drag) at the blade loading C_T/sigma."""
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+
+from rpcsym.cli.common import add_json_argument, add_params_arguments, params_from_args, print_json
+
+NAME = "trim"
+HELP = "hover trim by blade-element momentum theory: beta0, theta0 (0.75 R), inflow, profile drag"
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    """``[--set NAME=VALUE ...] [--params FILE.toml] [--json] [--out FILE.png]``."""
+    add_params_arguments(parser)
+    add_json_argument(parser)
+    parser.add_argument("--out", default=None, metavar="FILE.png",
+                        help="also write the trim curves over C_T/sigma 0.04-0.10 (png, pdf or svg)")
+
+
+def run(args: argparse.Namespace) -> int:
+    """Table (or ``--json``: the fields of :class:`rpcsym.trim.TrimResult`) at ``ct_sigma`` of the parameters."""
+    from rpcsym.trim import trim, trim_sweep
+
+    params = params_from_args(args)
+    result = trim(params)
+    if args.out:
+        from rpcsym.figures import save, trim_figure
+
+        out = Path(args.out)
+        if out.parent and not out.parent.is_dir():
+            raise ValueError(f"--out {args.out!r}: folder {str(out.parent)!r} does not exist")
+        try:
+            save(trim_figure(trim_sweep(params), result), out)
+        except OSError as exc:
+            raise ValueError(f"--out {args.out!r}: cannot write: {exc.strerror or exc}") from None
+    if args.json:
+        d = result.to_dict()
+        d.update(beta0_deg=result.beta0_deg, theta0_deg=result.theta0_deg)
+        print_json(d)
+    else:
+        print(result.table())
+        if args.out:
+            print(f"figure: {args.out}")
+    return 0
