@@ -1,0 +1,244 @@
+"""Stability map: boundary points, critical gains vs an independent Nyquist count and closed forms."""
+import sys
+import types
+
+import matplotlib
+
+matplotlib.use("Agg")
+
+import numpy as np  # noqa: E402
+import pytest  # noqa: E402
+import scipy.optimize  # noqa: E402
+
+import rpcsym  # noqa: E402
+from rpcsym.freqresp import bode_response, nyquist_response  # noqa: E402
+from rpcsym.loop import loop  # noqa: E402
+from rpcsym.pilot import pilot  # noqa: E402
+from rpcsym.stability import CriticalGain, MapPoint, StabilityMap, stability_map  # noqa: E402
+
+DELAYS = np.array([0.02, 0.05, 0.1, 0.15, 0.2, 0.25, 0.3, 0.4, 0.5])
+
+
+@pytest.fixture(scope="module")
+def nominal():
+    L = loop(rpcsym.Rotorcraft(), pilot(1))
+    return L, stability_map(L)
+
+
+# --- independent reference: Nyquist encirclement count of the delayed loop ---------------------
+def dense_loop_response(L, w):
+    """H_nom(jw) from the exported 15-state realisation, one dense solve per frequency."""
+    A, B, C, D = L.state_space()
+    n = A.shape[0]
+    out = np.empty(w.size, dtype=complex)
+    for start in range(0, w.size, 4000):
+        s = 1j * w[start:start + 4000]
+        X = np.linalg.solve(s[:, None, None] * np.eye(n) - A, np.broadcast_to(B, (s.size, n, 1)))
+        out[start:start + 4000] = (C @ X)[:, 0, 0] + D[0, 0]
+    return out
+
+
+@pytest.fixture(scope="module")
+def nyquist_grid(nominal):
+    L, smap = nominal
+    # log grid, densified near the marginal frequencies (the curve passes within 1e-3 of -1 there)
+    patches = [np.linspace(0.97 * wc, 1.03 * wc, 4000) for wc in 2 * np.pi * smap.critical_gain(DELAYS).freq_hz]
+    w = np.unique(np.concatenate([np.geomspace(1e-3, 1e4, 120_000)] + patches))
+    return w, dense_loop_response(L, w)
+
+
+def closed_loop_unstable_roots(L, w, H, gain, delay):
+    """Z = N + P: clockwise encirclements of -1 by G exp(-jw tau) H(jw), w from -inf to inf, plus open-loop
+    right-half-plane poles (from the eigenvalues of the loop's state space)."""
+    F = 1.0 + gain * np.exp(-1j * w * delay) * H
+    assert abs(F[-1] - 1) < 1e-3, "grid does not reach |L| << 1"
+    assert abs(F[0].imag) < 1e-3 * abs(F[0]), "grid does not start near w = 0"
+    dphi = np.angle(F[1:] / F[:-1])
+    assert np.abs(dphi).max() < 1.0, "grid too coarse for the winding number"
+    # change of arg F from w = 0 (F real) to w = inf (F = 1); the mirror image w < 0 adds the same
+    delta = np.sum(dphi) - np.angle(F[-1]) + np.angle(F[0] * np.sign(F[0].real))
+    ccw = 2 * delta / (2 * np.pi)
+    assert abs(ccw - round(ccw)) < 1e-6
+    P = int(np.sum(np.linalg.eigvals(L.state_space()[0]).real > 1e-9))
+    return P - int(round(ccw))
+
+
+def test_nyquist_count_is_right_on_a_known_case():
+    """k exp(-s tau)/(s + 1): stable iff k < sqrt(1 + w^2) where w tan-condition w tau + atan w = pi."""
+
+    class FirstOrder:
+        def state_space(self):
+            return np.array([[-1.0]]), np.array([[1.0]]), np.array([[1.0]]), np.array([[0.0]])
+
+    tau = 0.5
+    wc = scipy.optimize.brentq(lambda x: x * tau + np.arctan(x) - np.pi, 0.1, 20)
+    kc = np.hypot(1, wc)
+    w = np.geomspace(1e-4, 1e5, 200_000)
+    H = 1 / (1j * w + 1)
+    assert closed_loop_unstable_roots(FirstOrder(), w, H, 0.99 * kc, tau) == 0
+    assert closed_loop_unstable_roots(FirstOrder(), w, H, 1.01 * kc, tau) == 2
+
+
+def test_critical_gain_agrees_with_nyquist_count(nominal, nyquist_grid):
+    L, smap = nominal
+    w, H = nyquist_grid
+    crit = smap.critical_gain(DELAYS)
+    assert np.all(np.isfinite(crit.gain))
+    for tau, gc in zip(DELAYS, crit.gain):
+        below = closed_loop_unstable_roots(L, w, H, gc * (1 - 1e-3), tau)
+        above = closed_loop_unstable_roots(L, w, H, gc * (1 + 1e-3), tau)
+        assert below == closed_loop_unstable_roots(L, w, H, 1e-6, tau), tau
+        assert above > below, tau
+
+
+def test_boundary_points_satisfy_the_loop_equation(nominal):
+    L, smap = nominal
+    crit = smap.critical_gain(DELAYS)
+    w = 2 * np.pi * crit.freq_hz
+    residual = np.abs(crit.gain * np.exp(-1j * w * DELAYS) * L.response(1j * w) + 1)
+    assert residual.max() < 1e-9
+    g, tau, f = smap.min_gain()
+    w = 2 * np.pi * f
+    assert abs(g * np.exp(-1j * w * tau) * L.response(1j * w) + 1) < 1e-9
+    # and every grid point of every listed branch
+    for k, tau_k, gain in smap.branches:
+        ok = np.isfinite(tau_k)
+        assert np.all((tau_k[ok] >= 0) & (tau_k[ok] <= smap.tau_max_s))
+        r = gain[ok] * np.exp(-1j * smap.omega[ok] * tau_k[ok]) * smap.response[ok] + 1
+        assert np.abs(r).max() < 1e-9, k
+
+
+def test_critical_gain_does_not_depend_on_the_grid(nominal):
+    L, smap = nominal
+    fine = stability_map(L, n=40_000)
+    coarse = stability_map(L, n=1500)
+    a, b, c = (m.critical_gain(DELAYS) for m in (smap, fine, coarse))
+    np.testing.assert_allclose(a.gain, b.gain, rtol=1e-9)
+    np.testing.assert_allclose(c.gain, b.gain, rtol=1e-9)
+    np.testing.assert_allclose(a.freq_hz, b.freq_hz, rtol=1e-7)
+    np.testing.assert_array_equal(a.branch, b.branch)
+
+
+def test_critical_gain_closed_form():
+    """H(s) = 1/(s + 1)^3 (a duck-typed loop): at delay tau, 3 atan(w) + w tau = pi and G = (1 + w^2)^1.5."""
+
+    class Cubic:
+        def response(self, s):
+            return 1 / (np.asarray(s) + 1) ** 3
+
+    smap = stability_map(Cubic(), f_min_hz=1e-3, f_max_hz=10.0, n=500)
+    taus = np.array([0.0, 0.1, 0.5, 1.0, 3.0])
+    res = smap.critical_gain(taus)
+    for tau, g, f in zip(taus, res.gain, res.freq_hz):
+        wc = scipy.optimize.brentq(lambda x: 3 * np.arctan(x) + x * tau - np.pi, 1e-6, 100, xtol=1e-15)
+        assert g == pytest.approx((1 + wc**2) ** 1.5, rel=1e-10)
+        assert f == pytest.approx(wc / (2 * np.pi), rel=1e-10)
+    # at tau = 0 the boundary is the gain margin: G = 8 at w = sqrt(3)
+    assert res.gain[0] == pytest.approx(8.0, rel=1e-12)
+    # the lowest point: |H| is largest at the lowest frequency of the grid
+    g, tau, f = smap.min_gain()
+    assert f == pytest.approx(1e-3) and g == pytest.approx(abs(1 + 2j * np.pi * 1e-3) ** 3, rel=1e-12)
+
+
+def test_min_gain_is_the_lowest_point(nominal):
+    L, smap = nominal
+    g, tau, f = smap.min_gain()
+    assert isinstance(smap.min_gain(), MapPoint)
+    # independent peak search of |H_nom| (dense solve, golden section on a fine bracket)
+    w = 2 * np.pi * np.geomspace(0.1, 20.0, 20_000)
+    H = dense_loop_response(L, w)
+    i = int(np.argmax(np.abs(H)))
+    res = scipy.optimize.minimize_scalar(lambda x: -abs(dense_loop_response(L, np.array([x]))[0]),
+                                         bracket=(w[i - 1], w[i], w[i + 1]), method="golden", tol=1e-12)
+    assert g == pytest.approx(1 / -res.fun, rel=1e-10)
+    assert f == pytest.approx(res.x / (2 * np.pi), rel=1e-6)
+    assert 0 <= tau < 1 / f
+    # the critical gain curve touches it there and stays above it elsewhere
+    crit = smap.critical_gain(tau)
+    assert isinstance(crit, CriticalGain)
+    assert crit.gain == pytest.approx(g, rel=1e-9)
+    scan = smap.critical_gain(np.linspace(0, 1, 2001))
+    assert np.nanmin(scan.gain) >= g * (1 - 1e-12)
+
+
+def test_critical_gain_shapes_and_no_crossing():
+    class Cubic:
+        def response(self, s):
+            return 1 / (np.asarray(s) + 1) ** 3
+
+    smap = stability_map(Cubic(), f_min_hz=1.0, f_max_hz=2.0, n=50)
+    res = smap.critical_gain(np.zeros((2, 3)))
+    assert res.gain.shape == (2, 3) and res.freq_hz.shape == (2, 3)
+    assert np.all(np.isinf(res.gain)) and np.all(np.isnan(res.freq_hz))  # crossing at 0.28 Hz: outside
+    gain, freq = smap.critical_gain(0.0)
+    assert gain == np.inf
+
+
+@pytest.mark.parametrize("kw, field", [
+    (dict(f_min_hz=-1.0), "f_min_hz"), (dict(f_min_hz=0.0), "f_min_hz"), (dict(f_max_hz=0.05), "f_max_hz"),
+    (dict(f_min_hz=5.0, f_max_hz=5.0), "f_max_hz"), (dict(n=1), "n"), (dict(n=2.5), "n"),
+    (dict(f_max_hz=float("inf")), "f_max_hz"), (dict(tau_max_s=0.0), "tau_max_s"),
+])
+def test_bad_map_input(nominal, kw, field):
+    L, _ = nominal
+    with pytest.raises(ValueError, match=field):
+        stability_map(L, **kw)
+    if "tau_max_s" not in kw:
+        with pytest.raises(ValueError, match=field):
+            bode_response(L, **kw)
+
+
+def test_bad_delays(nominal):
+    _, smap = nominal
+    for bad in (-0.1, [0.1, np.nan], 1j):
+        with pytest.raises(ValueError, match="delay"):
+            smap.critical_gain(bad)
+
+
+def test_unstable_count_delegates(nominal, monkeypatch):
+    _, smap = nominal
+    calls = []
+    fake = types.ModuleType("rpcsym.root_count")
+    fake.unstable_count = lambda m, d, g: calls.append((m, d, g)) or 7
+    monkeypatch.setitem(sys.modules, "rpcsym.root_count", fake)
+    assert smap.unstable_count(0.1, 2.0) == 7
+    assert calls == [(smap, 0.1, 2.0)]
+
+
+def test_bode_and_nyquist_responses(nominal):
+    L, smap = nominal
+    b = bode_response(L, n=300)
+    np.testing.assert_allclose(b.response, L.response(2j * np.pi * b.freq_hz), rtol=1e-14)
+    np.testing.assert_allclose(b.magnitude_db, 20 * np.log10(np.abs(b.response)), rtol=1e-14)
+    assert np.abs(np.diff(b.phase_deg)).max() < 180
+    f = np.array([0.5, 2.0, 7.0])
+    nq = nyquist_response(L, gain=3.0, delay=0.2, f_hz=f)
+    np.testing.assert_allclose(nq.response, 3.0 * np.exp(-2j * np.pi * f * 0.2) * L.response(2j * np.pi * f),
+                               rtol=1e-14)
+    with pytest.raises(ValueError, match="gain"):
+        nyquist_response(L, gain=0.0)
+    with pytest.raises(ValueError, match="delay"):
+        nyquist_response(L, delay=-1.0)
+    with pytest.raises(ValueError, match="f_hz"):
+        bode_response(L, f_hz=[1.0, -2.0])
+
+
+def test_plots(nominal):
+    import matplotlib.pyplot as plt
+
+    L, smap = nominal
+    ax = smap.plot(label="pilot 1", emphasise=True)
+    assert ax.get_yscale() == "log"
+    assert "ms" in ax.get_xlabel() and "G_Y" in ax.get_ylabel()
+    labels = [t.get_text() for t in ax.get_legend().get_texts()]
+    assert labels == ["pilot 1"]
+    ax = smap.plot(unit="s", tau_max_s=0.5)
+    assert ax.get_xlim() == (0.0, 0.5)
+    with pytest.raises(ValueError, match="unit"):
+        smap.plot(unit="min")
+    axes = bode_response(L, n=200).plot()
+    assert "Hz" in axes[1].get_xlabel()
+    ax = nyquist_response(L, gain=2.0, delay=0.1, n=500).plot()
+    assert "Re" in ax.get_xlabel()
+    plt.close("all")
+    assert isinstance(smap, StabilityMap)
