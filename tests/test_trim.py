@@ -112,3 +112,21 @@ def test_isa_density():
         atmosphere.density(20000.0)
     with pytest.raises(ValueError, match="delta_t"):
         atmosphere.density(0.0, -300.0)
+
+
+def test_cli_trim(capsys, tmp_path):
+    import json
+
+    from rpcsym.cli.main import main
+
+    assert main(["trim", "--set", "ct_sigma=0.07", "--json", "--out", str(tmp_path / "trim.png")]) == 0
+    doc = json.loads(capsys.readouterr().out)
+    t = trim(rpcsym.bo105(), 0.07)
+    assert doc["theta0"] == t.theta0 and doc["beta0"] == t.beta0 and doc["ct_sigma"] == 0.07
+    assert (tmp_path / "trim.png").read_bytes()[:4] == b"\x89PNG"
+    assert main(["trim"]) == 0
+    assert "theta0" in capsys.readouterr().out
+    # no trim beyond the stated maximum: one line, exit 2
+    assert main(["trim", "--set", "ct_sigma=0.18"]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "ct_sigma" in err
