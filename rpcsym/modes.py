@@ -569,16 +569,28 @@ def _shape(mode: Mode, weights: np.ndarray) -> np.ndarray:
     return np.sqrt(weights) * mode.q
 
 
+def _similarity(a: np.ndarray, lam_a: complex, b: np.ndarray, lam_b: complex, floor: float) -> float:
+    """MAC times eigenvalue proximity, over both members of a conjugate pair (see :func:`track_modes`)."""
+    best = 0.0
+    for bb, lb in ((b, lam_b), (np.conj(b), np.conj(lam_b))):
+        d = abs(lam_a - lb) / (0.5 * (abs(lam_a) + abs(lb)) + floor)
+        best = max(best, mac(a, bb) * math.exp(-2.0 * d))
+    return best
+
+
 def track_modes(items: Iterable, *, min_mac: float = 0.1) -> ModeTracks:
     """Keep mode names attached to the same physical mode through a parameter sweep.
 
     The names of the first step are kept (its own naming, or any labels given to it, e.g. by
     :meth:`ModeSet.renamed`). At each later step the modes are matched one-to-one with the modes of
     the previous steps (the last known shape of every name seen so far) by maximising the similarity
-    ``MAC(sqrt(w) q_prev, sqrt(w) q) * exp(-|lambda_prev - lambda| / (0.5 (|lambda_prev| + |lambda|)
+    ``MAC(sqrt(w) q_prev, sqrt(w) q) * exp(-2 |lambda_prev - lambda| / (0.5 (|lambda_prev| + |lambda|)
     + 0.01 Omega))``: the energy-weighted modal assurance criterion times an eigenvalue-proximity
-    factor (which separates an attitude root from a subsidence of the same axis). Exact ties are
-    broken in favour of the step's own naming. A mode with no match (more roots than before, or a
+    factor (which separates an attitude root from a subsidence of the same axis, and a regressive
+    from a progressive mode of the same whirl). A pair is represented by either member: the
+    similarity is the larger of those with ``(q, lambda)`` and ``(conj q, conj lambda)``, so a
+    regressive mode whose frequency passes through zero (its ``Im > 0`` member then changes whirl
+    direction) keeps its name. Exact ties are broken in favour of the step's own naming. A mode with no match (more roots than before, or a
     similarity below ``min_mac``) keeps its own name, suffixed if that name is taken.
 
     Parameters
@@ -620,8 +632,7 @@ def track_modes(items: Iterable, *, min_mac: float = 0.1) -> ModeTracks:
         for i, rn in enumerate(ref_names):
             shape_prev, lam_prev = ref[rn]
             for j, m in enumerate(modes):
-                d = abs(lam_prev - m.eigenvalue) / (0.5 * (abs(lam_prev) + abs(m.eigenvalue)) + scale_extra)
-                S[i, j] = mac(shape_prev, _shape(m, cur.weights)) * math.exp(-d)
+                S[i, j] = _similarity(shape_prev, lam_prev, _shape(m, cur.weights), m.eigenvalue, scale_extra)
                 if rn == m.name:
                     S[i, j] += 1e-9
         rows, cols = linear_sum_assignment(-S)

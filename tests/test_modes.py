@@ -1,0 +1,423 @@
+"""Tests of rpcsym.modes: naming from modal content, whirl rule, root structures, MAC tracking.
+
+The constructed systems use the multiblade (Coleman) form of an isolated rotating oscillator. For one
+blade ``beta_k'' + c beta_k' + nu^2 beta_k = 0`` (``' = d/dpsi``) with
+``beta_k = b_c cos psi_k + b_s sin psi_k``::
+
+    beta_k'  = (b_c' + b_s) cos + (b_s' - b_c) sin
+    beta_k'' = (b_c'' + 2 b_s' - b_c) cos + (b_s'' - 2 b_c' - b_s) sin
+
+so the fixed-frame pair obeys ``M = I``, ``C = [[c, 2], [-2, c]]``, ``K = [[nu^2 - 1, c], [-c, nu^2 - 1]]``.
+Its roots are the rotating roots shifted by +/- 1/rev: ``-c/2 + i (1 + w_d)`` (progressive) and
+``-c/2 + i |1 - w_d|`` (regressive), ``w_d = sqrt(nu^2 - c^2/4)``; the test of those closed forms also
+checks the signs of the matrices above.
+"""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+import rpcsym
+from rpcsym import Rotorcraft, bo105
+from rpcsym.modes import (DOFS, MODE_NAMES, _zero_basis, mac, modes_from_matrices, modes_from_state_matrix,
+                          track_modes)
+from rpcsym.parameters import MATRIX_PARAMETERS
+from rpcsym.rotorcraft import STATES, generated_module
+
+OMEGA = 44.4
+
+
+def cyclic_pair(nu: float, c: float) -> tuple[np.ndarray, np.ndarray]:
+    """C and K of the multiblade form of a rotating oscillator (module docstring)."""
+    return np.array([[c, 2.0], [-2.0, c]]), np.array([[nu**2 - 1, c], [-c, nu**2 - 1]])
+
+
+def decoupled(nu_b=1.117, c_b=0.3, nu_z=0.67, c_z=0.02, m_roll=6.0, c_roll=1.5, m_pitch=20.0, c_pitch=1.0):
+    """Flap pair, lag pair, free roll and pitch with viscous damping (no stiffness), uncoupled."""
+    M = np.eye(6)
+    C = np.zeros((6, 6))
+    K = np.zeros((6, 6))
+    C[:2, :2], K[:2, :2] = cyclic_pair(nu_b, c_b)
+    C[2:4, 2:4], K[2:4, 2:4] = cyclic_pair(nu_z, c_z)
+    M[4, 4], C[4, 4] = m_roll, c_roll
+    M[5, 5], C[5, 5] = m_pitch, c_pitch
+    return M, C, K
+
+
+def expected_decoupled(nu_b=1.117, c_b=0.3, nu_z=0.67, c_z=0.02, m_roll=6.0, c_roll=1.5, m_pitch=20.0,
+                       c_pitch=1.0, omega=OMEGA) -> dict[str, complex]:
+    """Closed-form eigenvalues (rad/s) of :func:`decoupled`, by name."""
+    out = {}
+    for grp, nu, c in (("flap", nu_b, c_b), ("lag", nu_z, c_z)):
+        wd = math.sqrt(nu**2 - c**2 / 4)
+        out[f"{grp}_progressive"] = omega * complex(-c / 2, 1 + wd)
+        out[f"{grp}_regressive"] = omega * complex(-c / 2, abs(1 - wd))
+    out["roll_subsidence"] = complex(-omega * c_roll / m_roll, 0)
+    out["pitch_subsidence"] = complex(-omega * c_pitch / m_pitch, 0)
+    out["roll_attitude"] = 0j
+    out["pitch_attitude"] = 0j
+    return out
+
+
+def multiset_close(a, b, tol):
+    """Every element of a has a distinct partner in b within tol (greedy on sorted distances)."""
+    a, b = list(np.asarray(a)), list(np.asarray(b))
+    if len(a) != len(b):
+        return False
+    for x in a:
+        d = [abs(x - y) for y in b]
+        k = int(np.argmin(d))
+        if d[k] > tol:
+            return False
+        b.pop(k)
+    return True
+
+
+def is_placeholder(residualize: bool) -> bool:
+    mod = generated_module(residualize)
+    return getattr(mod.matrices, "__module__", "").endswith("_placeholder")
+
+
+CASES = [
+    # (nu_beta, c_beta, nu_zeta, c_zeta, roll: m, c, pitch: m, c)
+    dict(),                                                   # BO105-like: flap nu > 1, soft in-plane lag
+    dict(nu_b=0.8, nu_z=1.4),                                 # flap nu < 1, stiff in-plane lag
+    dict(nu_b=1.05, c_b=0.05, nu_z=0.3, c_z=0.1),             # lag frequencies between the flap ones
+    dict(nu_b=1.6, c_b=0.5, nu_z=0.9, c_z=0.03),              # flap regressive above lag regressive
+    dict(nu_b=0.5, c_b=0.2, nu_z=1.2, c_z=0.05, m_roll=20.0, c_roll=1.0, m_pitch=6.0, c_pitch=2.0),
+]
+
+
+# ------------------------------------------------------------------------------------------------
+# constructed systems with known modes
+
+
+@pytest.mark.parametrize("case", CASES)
+def test_decoupled_names_and_closed_form(case):
+    ms = modes_from_matrices(*decoupled(**case), OMEGA)
+    expected = expected_decoupled(**case)
+    assert ms.names == MODE_NAMES
+    for name, lam in expected.items():
+        got = ms.by_name(name).eigenvalue
+        assert abs(got - lam) <= 1e-8 * OMEGA, (name, got, lam)
+    # participation: each rotor mode lives entirely in its own pair, body modes in their axis
+    for name in MODE_NAMES:
+        group = name.split("_")[0]
+        assert ms.by_name(name).share(group) == pytest.approx(1.0, abs=1e-10), name
+
+
+@pytest.mark.parametrize("case", CASES)
+def test_whirl_direction_by_time_history(case):
+    """Independent check of the whirl rule: follow the tip-path-plane tilt angle of each named rotor
+    mode in time; its rate minus Omega (the rotating-frame frequency) is > 0 for progressive modes."""
+    ms = modes_from_matrices(*decoupled(**case), OMEGA)
+    for grp, (ic, is_) in (("flap", (0, 1)), ("lag", (2, 3))):
+        for kind in ("regressive", "progressive"):
+            m = ms.by_name(f"{grp}_{kind}")
+            t = np.linspace(0.0, 0.02, 201)
+            z = np.exp(1j * m.imag * t)  # decay removed: the angle does not depend on it
+            bc, bs = (m.q[ic] * z).real, (m.q[is_] * z).real
+            phi = np.unwrap(np.arctan2(bs, bc))
+            rate = np.polyfit(t, phi, 1)[0]
+            assert abs(abs(rate) - m.imag) < 1e-6 * m.imag       # a pure whirl at the modal frequency
+            rotating = rate - OMEGA
+            assert (rotating > 0) == (kind == "progressive"), (grp, kind, rate)
+            # the rotating-frame frequency is the blade's own (damped) frequency
+            nu = case.get("nu_b" if grp == "flap" else "nu_z", 1.117 if grp == "flap" else 0.67)
+            c = case.get("c_b" if grp == "flap" else "c_z", 0.3 if grp == "flap" else 0.02)
+            assert abs(rotating) == pytest.approx(OMEGA * math.sqrt(nu**2 - c**2 / 4), rel=1e-8)
+
+
+@pytest.mark.parametrize("nu", [0.5, 0.8, 1.2, 1.6])
+def test_isolated_pair_undamped_frequencies(nu):
+    """The brief's form (undamped): regressive |1 - nu|, progressive 1 + nu per rev, for nu < 1 and > 1."""
+    M, C, K = decoupled(nu_b=nu, c_b=0.0, nu_z=0.67 if nu > 1 else 1.3, c_z=0.0)
+    ms = modes_from_matrices(M, C, K, OMEGA)
+    assert ms.by_name("flap_regressive").imag == pytest.approx(abs(1 - nu) * OMEGA, rel=1e-9)
+    assert ms.by_name("flap_progressive").imag == pytest.approx((1 + nu) * OMEGA, rel=1e-9)
+    assert ms.by_name("flap_regressive").damping == pytest.approx(0.0, abs=1e-9)
+    # regressive whirls with the rotor for nu < 1, against it for nu > 1
+    w = ms.by_name("flap_regressive").whirl["flap"]
+    assert w == pytest.approx(1.0 if nu < 1 else 0.0, abs=1e-9)
+    assert ms.by_name("flap_progressive").whirl["flap"] == pytest.approx(1.0, abs=1e-9)
+
+
+def random_coupling(rng, eps):
+    X = rng.standard_normal((6, 6))
+    return eps * (X + X.T) / 2
+
+
+@pytest.mark.parametrize("case", CASES)
+def test_weak_coupling_keeps_names(case):
+    """Small symmetric couplings between the blocks move the roots a little and keep every name."""
+    rng = np.random.default_rng(7)
+    M, C, K = decoupled(**case)
+    eps = 2e-3
+    ms = modes_from_matrices(M + random_coupling(rng, eps) * (1 - np.eye(6)), C + random_coupling(rng, eps),
+                             K + random_coupling(rng, eps) * (1 - np.eye(6)) * np.r_[1, 1, 1, 1, 0, 0], OMEGA)
+    assert ms.names == MODE_NAMES
+    for name, lam in expected_decoupled(**case).items():
+        assert abs(ms.by_name(name).eigenvalue - lam) < 0.01 * (OMEGA + abs(lam)), name
+        assert ms.by_name(name).share(name.split("_")[0]) > 0.9, name
+
+
+def test_every_eigenvalue_listed_once():
+    rng = np.random.default_rng(3)
+    M, C, K = decoupled()
+    C = C + random_coupling(rng, 0.05)
+    K = K + random_coupling(rng, 0.05) * np.r_[1, 1, 1, 1, 0, 0]  # no attitude stiffness: zero roots stay
+    ms = modes_from_matrices(M, C, K, OMEGA)
+    n = 6
+    # the state matrix in seconds, written independently: d/dt = Omega d/dpsi
+    A = np.block([[np.zeros((n, n)), np.eye(n)],
+                  [-OMEGA**2 * np.linalg.inv(M) @ K, -OMEGA * np.linalg.inv(M) @ C]])
+    assert len(ms.eigenvalues) == 12
+    assert multiset_close(ms.eigenvalues, np.linalg.eigvals(A), 1e-8 * OMEGA)
+    for m in ms:
+        assert m.imag >= 0
+        x = m.eigenvector
+        assert np.linalg.norm(A @ x - m.eigenvalue * x) <= 1e-8 * OMEGA * np.linalg.norm(x), m.name
+        assert sum(m.participation.values()) == pytest.approx(1.0, abs=1e-12)
+        assert list(m.participation) == list(STATES) == list(DOFS)
+
+
+def test_frequency_and_damping_definitions():
+    ms = modes_from_matrices(*decoupled(), OMEGA)
+    for m in ms:
+        lam = m.eigenvalue
+        if m.kind == "oscillatory":
+            assert m.freq_hz == pytest.approx(abs(lam.imag) / (2 * math.pi), rel=1e-12)
+            assert m.damping == pytest.approx(-lam.real / abs(lam), rel=1e-12)
+        elif m.kind == "real":
+            assert m.freq_hz == 0.0 and m.damping == (1.0 if lam.real < 0 else -1.0)
+        else:
+            assert m.freq_hz == 0.0 and m.damping == 0.0 and abs(lam) <= 1e-5 * OMEGA
+    assert ms.by_name("roll_subsidence").kind == "real"
+    assert ms.by_name("roll_attitude").kind == "zero"
+
+
+def test_zero_root_basis_is_rotated_to_single_dofs():
+    """Whatever basis LAPACK returns for a double zero root, the attitude vectors are pure roll/pitch."""
+    rng = np.random.default_rng(1)
+    e = np.zeros((12, 2))
+    e[4, 0] = e[5, 1] = 1.0
+    R = rng.standard_normal((2, 2)) + 1j * rng.standard_normal((2, 2))
+    basis = _zero_basis(e @ R, 6)
+    got = sorted(int(np.argmax(np.abs(v))) for v in basis)
+    assert got == [4, 5]
+    for v in basis:
+        assert np.sort(np.abs(v))[-2] < 1e-12
+
+
+def test_undamped_airframe_defective_zero_roots():
+    """No body damping: double zero roots with a single eigenvector each (Jordan blocks). Named
+    honestly, no crash: attitudes plus `<axis>_zero`."""
+    M, C, K = decoupled(c_roll=0.0, c_pitch=0.0)
+    ms = modes_from_matrices(M, C, K, OMEGA)
+    assert len(ms.eigenvalues) == 12
+    assert len(set(ms.names)) == len(ms)
+    assert {"roll_attitude", "pitch_attitude", "roll_zero", "pitch_zero"} <= set(ms.names)
+    assert ms.by_name("roll_attitude").share("roll") == pytest.approx(1.0)
+    assert ms.by_name("pitch_attitude").share("pitch") == pytest.approx(1.0)
+    assert "roll_subsidence" not in ms and "pitch_subsidence" not in ms
+
+
+def test_oscillatory_body_mode_is_named_honestly():
+    """A gyroscopic roll-pitch coupling turns the two subsidences into one oscillatory body pair."""
+    M, C, K = decoupled()
+    C[4, 5], C[5, 4] = 30.0, -30.0
+    ms = modes_from_matrices(M, C, K, OMEGA)
+    assert len(ms.eigenvalues) == 12
+    assert "body_oscillatory" in ms
+    assert ms.by_name("body_oscillatory").share("body") > 0.99
+    assert "roll_subsidence" not in ms and "pitch_subsidence" not in ms
+    for name in ("flap_regressive", "flap_progressive", "lag_regressive", "lag_progressive"):
+        assert ms.by_name(name).share(name.split("_")[0]) > 0.99
+
+
+def test_real_rotor_roots_do_not_take_body_names():
+    """A non-rotating, over-damped 'flap' block gives four real flap roots: the subsidence names go to
+    the body roots, the flap roots are `flap_real`, `flap_real_2`, ..."""
+    M, C, K = decoupled()
+    C[:2, :2] = np.diag([10.0, 12.0])
+    K[:2, :2] = np.diag([1.0, 1.5])
+    ms = modes_from_matrices(M, C, K, OMEGA)
+    assert len(ms.eigenvalues) == 12
+    assert ms.by_name("roll_subsidence").share("roll") > 0.99
+    assert ms.by_name("pitch_subsidence").share("pitch") > 0.99
+    flap_real = [n for n in ms.names if n.startswith("flap_real")]
+    assert sorted(flap_real) == ["flap_real", "flap_real_2", "flap_real_3", "flap_real_4"]
+    assert "flap_regressive" not in ms and "flap_progressive" not in ms
+
+
+def test_modeset_api():
+    ms = modes_from_matrices(*decoupled(), OMEGA)
+    assert list(ms) == [ms[i] for i in range(len(ms))]
+    assert ms["lag_regressive"] is ms.by_name("lag_regressive")
+    with pytest.raises(KeyError, match="lag_regressive"):
+        ms.by_name("lag_regresive")
+    d = ms.to_dict()
+    assert [m["name"] for m in d["modes"]] == list(ms.names)
+    assert all(set(m) == {"name", "real", "imag", "freq_hz", "damping"} for m in d["modes"])
+    table = ms.table()
+    assert all(n in table for n in ms.names)
+    r = ms.renamed({"lag_regressive": "x"})
+    assert "x" in r and "lag_regressive" not in r
+    with pytest.raises(ValueError, match="unique"):
+        ms.renamed({"lag_regressive": "flap_progressive"})
+
+
+def test_bad_input():
+    with pytest.raises(ValueError, match="6x6"):
+        modes_from_matrices(np.eye(4), np.eye(4), np.eye(4), OMEGA)
+    with pytest.raises(ValueError, match="omega"):
+        modes_from_matrices(*decoupled(), 0.0)
+    M, C, K = decoupled()
+    C[0, 0] = np.nan
+    with pytest.raises(ValueError, match="non-finite"):
+        modes_from_matrices(M, C, K, OMEGA)
+
+
+# ------------------------------------------------------------------------------------------------
+# the vehicle (meaningful on the real generated model; the placeholder has no subsidences)
+
+
+@pytest.mark.parametrize("residualize", [True, False])
+def test_vehicle_modes_unique_complete_consistent(residualize):
+    v = Rotorcraft(residualize=residualize)
+    ms = v.modes()
+    assert len(set(ms.names)) == len(ms)
+    assert multiset_close(ms.eigenvalues, v.eigenvalues(), 1e-8 * OMEGA)
+    # same names from the raw matrices (the generic path)
+    assert modes_from_matrices(v.M, v.C, v.K, v.params.omega).names == ms.names
+    omega = v.params.omega
+    for m in ms:
+        if m.name.startswith(("flap_", "lag_")) and m.kind == "oscillatory":
+            grp, kind = m.name.split("_")
+            other = "lag" if grp == "flap" else "flap"
+            assert m.share(grp) > m.share(other), m.name
+            fwd = m.whirl[grp]
+            if kind == "progressive":
+                assert m.imag > omega and fwd > 0.5, m.name
+            else:
+                assert m.imag < omega or fwd < 0.5, m.name
+        if m.name in ("roll_subsidence", "roll_attitude"):
+            assert m.share("roll") > m.share("pitch")
+        if m.name in ("pitch_subsidence", "pitch_attitude"):
+            assert m.share("pitch") > m.share("roll")
+    assert {"roll_attitude", "pitch_attitude"} <= set(ms.names)
+    if is_placeholder(residualize):
+        pytest.skip("placeholder generated model: no subsidence roots (undamped airframe)")
+    assert set(MODE_NAMES) <= set(ms.names)
+    assert ms.names[: len(MODE_NAMES)] == MODE_NAMES
+
+
+@pytest.mark.parametrize("residualize", [True, False])
+def test_vehicle_names_agree_with_reference_by_proximity(residualize):
+    """The content-based name of each mode is also the model mode nearest the published eigenvalue
+    (Tables 2 and 3), among modes of the same kind."""
+    if is_placeholder(residualize):
+        pytest.skip("placeholder generated model")
+    from rpcsym.reference import table
+
+    ms = Rotorcraft(residualize=residualize).modes()
+    for name, ref in table(residualize).items():
+        lam_ref = complex(ref.real, ref.imag)
+        kind = ms.by_name(name).kind
+        same = [m for m in ms if m.kind == kind]
+        nearest = min(same, key=lambda m: abs(m.eigenvalue - lam_ref))
+        assert nearest.name == name, (name, nearest.name, nearest.eigenvalue, lam_ref)
+
+
+# ------------------------------------------------------------------------------------------------
+# tracking
+
+
+def test_mac():
+    a = np.array([1.0, -1j, 0, 0, 0, 0])
+    assert mac(a, 3j * a) == pytest.approx(1.0)
+    assert mac(a, np.conj(a)) == pytest.approx(0.0)  # forward vs backward whirl
+    assert mac(a, np.zeros(6)) == 0.0
+
+
+def test_tracking_through_a_frequency_crossing_keeps_arbitrary_labels():
+    """nu_zeta 1.05 -> 1.25 moves the lag progressive root across the flap progressive one
+    (stiff in-plane). Labels given to the first step follow the closed-form roots, whatever they are."""
+    nus = np.linspace(1.05, 1.25, 21)
+    sets = [modes_from_matrices(*decoupled(nu_z=nu, c_z=0.02), OMEGA) for nu in nus]
+    fp = [s.by_name("flap_progressive").imag for s in sets]
+    lp = [s.by_name("lag_progressive").imag for s in sets]
+    assert (lp[0] - fp[0]) * (lp[-1] - fp[-1]) < 0  # the crossing happens
+    labels = {n: f"mode{k}" for k, n in enumerate(reversed(MODE_NAMES))}
+    tracks = track_modes([sets[0].renamed(labels)] + sets[1:])
+    for name, label in labels.items():
+        expected = np.array([expected_decoupled(nu_z=nu, c_z=0.02)[name] for nu in nus])
+        assert np.allclose(tracks[label], expected, atol=1e-8 * OMEGA), name
+    for s in tracks.modesets:
+        assert set(s.names) == set(labels.values())
+
+
+def test_tracking_accepts_vehicles_and_reports_lost_modes():
+    v = Rotorcraft()
+    tracks = track_modes([v, v.replace(nu_zeta=0.68)])
+    assert set(tracks) == set(v.modes().names)
+    assert all(len(a) == 2 and np.all(np.isfinite(a)) for a in tracks.values())
+    assert np.all(tracks.freq_hz("lag_regressive") > 0)
+    # a root-structure change in a fine sweep: a gyroscopic roll-pitch coupling makes the two
+    # subsidences coalesce into one oscillatory body pair; one name continues on it, the other is lost
+    M, C, K = decoupled()
+    sets = []
+    for g in np.linspace(0.0, 30.0, 61):
+        C2 = C.copy()
+        C2[4, 5], C2[5, 4] = g, -g
+        sets.append(modes_from_matrices(M, C2, K, OMEGA))
+    assert "body_oscillatory" in sets[-1] and "roll_subsidence" not in sets[-1]
+    tr = track_modes(sets)
+    assert set(tr) == set(MODE_NAMES)  # no new name: the oscillatory pair continues a subsidence
+    last = tr.modesets[-1]
+    assert len(last) == 7
+    lost = [n for n in ("roll_subsidence", "pitch_subsidence") if np.isnan(tr[n][-1])]
+    kept = [n for n in ("roll_subsidence", "pitch_subsidence") if n not in lost]
+    assert len(lost) == 1 and last.by_name(kept[0]).kind == "oscillatory"
+    assert last.by_name(kept[0]).eigenvalue == sets[-1].by_name("body_oscillatory").eigenvalue
+    with pytest.raises(ValueError):
+        track_modes([])
+
+
+def _sweep_values(name: str, nominal: float, n: int) -> np.ndarray:
+    absolute = {"lag_damping": (0.0, 0.027), "k_pbeta": (-0.1, 0.1), "k_pzeta": (-0.1, 0.1)}
+    if name in absolute or nominal == 0.0:
+        lo, hi = absolute.get(name, (-0.01, 0.01))
+        return np.linspace(lo, hi, n)
+    return nominal * np.linspace(0.9, 1.1, n)
+
+
+SWEPT = [p for p in MATRIX_PARAMETERS if p != "n_blades"]  # integer: no +/-10 % sweep
+
+
+@pytest.mark.parametrize("residualize", [True, False])
+def test_tracking_keeps_names_through_parameter_sweeps(residualize):
+    """+/-10 % of every matrix parameter (absolute ranges for those with nominal 0): at every step the
+    tracked name of each mode equals the name the content rule gives it, and no reference mode
+    present at the start is lost."""
+    base = bo105()
+    mod = generated_module(residualize)
+    n = 9
+    failures = []
+    for name in SWEPT:
+        values = _sweep_values(name, base[name], n)
+        P = np.array([base.replace(**{name: float(x)}).matrix_vector() for x in values])
+        M, C, K, _, _ = mod.matrices(P)
+        omegas = P[:, MATRIX_PARAMETERS.index("omega")]
+        sets = [modes_from_matrices(M[k], C[k], K[k], omegas[k]) for k in range(n)]
+        tracks = track_modes(sets)
+        for k in range(n):
+            if tracks.modesets[k].names != sets[k].names:
+                failures.append((name, float(values[k]), sets[k].names, tracks.modesets[k].names))
+                break
+        for ref_name in set(sets[0].names) & set(MODE_NAMES):
+            if not np.all(np.isfinite(tracks[ref_name])):
+                failures.append((name, "lost", ref_name))
+    assert not failures, failures
