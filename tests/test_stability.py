@@ -242,3 +242,54 @@ def test_plots(nominal):
     assert "Re" in ax.get_xlabel()
     plt.close("all")
     assert isinstance(smap, StabilityMap)
+
+
+# --- command line ------------------------------------------------------------------------------
+def test_cli_margin_json_matches_api(nominal, capsys):
+    import json
+
+    from rpcsym.cli.main import main
+
+    L, smap = nominal
+    assert main(["margin", "--pilot", "1", "--delay", "0.1", "0.25", "--json"]) == 0
+    out = json.loads(capsys.readouterr().out)
+    g, tau, f = smap.min_gain()
+    assert out["min_gain"] == pytest.approx({"gain": g, "delay_s": tau, "freq_hz": f}, rel=1e-9)
+    crit = smap.critical_gain([0.1, 0.25])
+    assert [c["delay_s"] for c in out["critical"]] == [0.1, 0.25]
+    np.testing.assert_allclose([c["gain"] for c in out["critical"]], crit.gain, rtol=1e-9)
+    # --cxy and --set cxy= are the same loop (Eq. 10)
+    assert main(["margin", "--pilot", "2", "--cxy", "0.3", "--delay", "0.2", "--json"]) == 0
+    a = json.loads(capsys.readouterr().out)
+    assert main(["margin", "--pilot", "2", "--set", "cxy=0.3", "--delay", "0.2", "--json"]) == 0
+    b = json.loads(capsys.readouterr().out)
+    assert a == b
+    expected = stability_map(loop(rpcsym.Rotorcraft(), pilot(2), cxy=0.3)).critical_gain(0.2).gain
+    assert a["critical"][0]["gain"] == pytest.approx(expected, rel=1e-9)
+
+
+@pytest.mark.parametrize("argv", [
+    ["margin", "--pilot", "4"], ["margin", "--pilot", "0"], ["margin", "--f-min", "-1"],
+    ["margin", "--f-min", "5", "--f-max", "2"], ["margin", "--delay", "-0.1"], ["margin", "--n", "1"],
+    ["map", "--pilot", "7", "--out", "x.png"], ["bode", "--f-max", "0.05", "--out", "x.png"],
+    ["nyquist", "--gain", "0", "--out", "x.png"], ["nyquist", "--delay", "-1", "--out", "x.png"],
+])
+def test_cli_bad_input_exit_2(argv, capsys, tmp_path, monkeypatch):
+    from rpcsym.cli.main import main
+
+    monkeypatch.chdir(tmp_path)
+    assert main(argv) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "error" in err and "Traceback" not in err
+    assert not (tmp_path / "x.png").exists()
+
+
+def test_cli_figures(tmp_path, capsys):
+    from rpcsym.cli.main import main
+
+    for argv in (["map", "--pilot", "1", "--n", "800"], ["bode", "--pilot", "3", "--db"],
+                 ["nyquist", "--pilot", "1", "--gain", "200", "--delay", "0.2", "--n", "3000"]):
+        out = tmp_path / f"{argv[0]}.png"
+        assert main(argv + ["--out", str(out)]) == 0
+        assert out.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+        assert str(out) in capsys.readouterr().out

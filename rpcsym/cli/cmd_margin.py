@@ -1,0 +1,107 @@
+"""``rpcsym margin``: the lowest point of the stability map and the critical gain at given delays.
+
+This module also holds the loop options shared by ``margin``, ``map``, ``bode`` and ``nyquist``
+(:func:`add_loop_arguments`, :func:`loop_from_args`, :func:`add_frequency_arguments`).
+"""
+from __future__ import annotations
+
+import argparse
+
+import numpy as np
+
+from rpcsym.cli.common import add_json_argument, add_vehicle_arguments, format_table, print_json, vehicle_from_args
+
+NAME = "margin"
+HELP = "critical gain G_Y of the pilot-vehicle loop: lowest point of the stability map and G_crit(tau_Y)"
+
+#: Delays of the table when no ``--delay`` is given (s).
+DEFAULT_DELAYS = (0.0, 0.05, 0.1, 0.15, 0.2, 0.25, 0.3, 0.4, 0.5)
+
+
+def add_loop_arguments(parser: argparse.ArgumentParser) -> None:
+    """``--pilot N``, ``--cxy X`` and the vehicle options of :func:`rpcsym.cli.common.add_vehicle_arguments`."""
+    parser.add_argument("--pilot", type=int, default=1, metavar="N",
+                        help="pilot of Table 1: 1, 2 or 3 (default 1, the most prone)")
+    parser.add_argument("--cxy", type=float, default=None, metavar="X",
+                        help="stick cross-coupling C_XY of Eq. 10 (default: the parameter cxy, nominally 0)")
+    add_vehicle_arguments(parser)
+
+
+def add_frequency_arguments(parser: argparse.ArgumentParser, f_min_hz: float = 0.1, f_max_hz: float = 20.0,
+                            n: int = 4000) -> None:
+    """``--f-min HZ``, ``--f-max HZ``, ``--n N``: the log-spaced frequency grid."""
+    parser.add_argument("--f-min", dest="f_min_hz", type=float, default=f_min_hz, metavar="HZ",
+                        help=f"lowest frequency (Hz, default {f_min_hz:g})")
+    parser.add_argument("--f-max", dest="f_max_hz", type=float, default=f_max_hz, metavar="HZ",
+                        help=f"highest frequency (Hz, default {f_max_hz:g})")
+    parser.add_argument("--n", dest="n", type=int, default=n, metavar="N",
+                        help=f"number of frequencies (default {n})")
+
+
+def check_frequency_args(args: argparse.Namespace) -> None:
+    """Check ``--f-min``, ``--f-max``, ``--n`` (a ``ValueError`` naming the option and its range)."""
+    import math
+
+    lo, hi, n = args.f_min_hz, args.f_max_hz, args.n
+    if not (math.isfinite(lo) and lo > 0):
+        raise ValueError(f"--f-min: value {lo!r} outside the allowed range (0, inf) (Hz)")
+    if not (math.isfinite(hi) and hi > 0):
+        raise ValueError(f"--f-max: value {hi!r} outside the allowed range (0, inf) (Hz)")
+    if not hi > lo:
+        raise ValueError(f"--f-max: value {hi!r} must exceed --f-min {lo!r} (empty frequency range)")
+    if n < 2:
+        raise ValueError(f"--n: value {n!r} outside the allowed range [2, inf)")
+
+
+def loop_from_args(args: argparse.Namespace):
+    """The :class:`rpcsym.loop.Loop` of the vehicle options, ``--pilot`` and ``--cxy``.
+
+    Raises
+    ------
+    ValueError
+        Pilot not 1-3, bad parameters, non-finite ``--cxy``.
+    """
+    from rpcsym.loop import loop
+    from rpcsym.pilot import pilot
+
+    p = pilot(args.pilot)  # checked before the (more expensive) vehicle
+    vehicle = vehicle_from_args(args)
+    cxy = vehicle.params.cxy if args.cxy is None else args.cxy
+    return loop(vehicle, p, cxy=cxy)
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    """``--pilot N [--set ...] [--params F] [--rigid-pitch] [--cxy X] [--delay S ...] [--json]``."""
+    add_loop_arguments(parser)
+    parser.add_argument("--delay", dest="delays", type=float, nargs="+", action="extend", default=None,
+                        metavar="S", help="delays tau_Y in s (repeatable; default "
+                        + " ".join(f"{d:g}" for d in DEFAULT_DELAYS) + ")")
+    add_frequency_arguments(parser)
+    add_json_argument(parser)
+
+
+def run(args: argparse.Namespace) -> int:
+    """Table by default; ``--json`` prints ``{"min_gain": {"gain", "delay_s", "freq_hz"}, "critical":
+    [{"delay_s", "gain", "freq_hz"}, ...]}`` (``gain`` null where no branch reaches the delay)."""
+    from rpcsym.stability import stability_map
+
+    check_frequency_args(args)
+    delays = np.asarray(DEFAULT_DELAYS if args.delays is None else args.delays, dtype=float)
+    if not np.all(np.isfinite(delays)) or np.any(delays < 0):
+        raise ValueError("--delay: delays must be finite and in the allowed range [0, inf) (s)")
+    lp = loop_from_args(args)
+    smap = stability_map(lp, f_min_hz=args.f_min_hz, f_max_hz=args.f_max_hz, n=args.n)
+    crit = smap.critical_gain(delays)
+    low = smap.min_gain()
+    critical = [{"delay_s": float(d), "gain": float(g), "freq_hz": float(f)}
+                for d, g, f in zip(crit.delay_s, crit.gain, crit.freq_hz)]
+    if args.json:
+        print_json({"min_gain": low._asdict(), "critical": critical})
+        return 0
+    print(f"{lp!r}, {args.f_min_hz:g}-{args.f_max_hz:g} Hz")
+    print(f"lowest point of the map: G_Y = {low.gain:.6g} at tau_Y = {1e3 * low.delay_s:.4g} ms, "
+          f"{low.freq_hz:.5g} Hz")
+    rows = [(f"{1e3 * c['delay_s']:g}", f"{c['gain']:.6g}" if np.isfinite(c["gain"]) else "none in range",
+             f"{c['freq_hz']:.5g}" if np.isfinite(c["freq_hz"]) else "-") for c in critical]
+    print(format_table(["tau_Y (ms)", "G_crit (-)", "freq (Hz)"], rows))
+    return 0
