@@ -15,7 +15,7 @@ import numpy as np
 if TYPE_CHECKING:  # pragma: no cover
     from .studies import StudyResult
 
-__all__ = ["study_figure", "trim_figure", "modes_figure", "save", "case_styles", "SIMULATOR_POINT"]
+__all__ = ["use_agg", "study_figure", "trim_figure", "modes_figure", "save", "case_styles", "SIMULATOR_POINT"]
 
 #: The flight-simulator PAO (MODEL.md section 4): gain 2.5 x nominal at 100 ms added + about 40 ms latency.
 SIMULATOR_POINT = (0.14, 2.5)
@@ -25,16 +25,17 @@ _LINESTYLES = ("-", "--", "-.", ":", (0, (5, 1, 1, 1, 1, 1)))
 
 
 def _pyplot():
-    import matplotlib
-
-    if matplotlib.get_backend().lower() not in ("agg", "module://matplotlib_inline.backend_inline"):
-        try:
-            matplotlib.use("Agg", force=False)
-        except Exception:  # pragma: no cover - backend already fixed by the caller
-            pass
+    """``matplotlib.pyplot`` with the caller's backend (the CLI selects Agg, see :func:`use_agg`)."""
     import matplotlib.pyplot as plt
 
     return plt
+
+
+def use_agg() -> None:
+    """Select the non-interactive Agg backend (for the command line: files only, no windows)."""
+    import matplotlib
+
+    matplotlib.use("Agg")
 
 
 def case_styles(n: int) -> list[dict]:

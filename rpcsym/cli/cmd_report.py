@@ -24,7 +24,10 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 def run(args: argparse.Namespace) -> int:
     """Write the report and print the path of its index."""
     from rpcsym import studies as st
+    from rpcsym.figures import use_agg
     from rpcsym.report import ReportOptions, write_report
+
+    use_agg()
 
     names = tuple(st.get_study(n).name for n in args.study) if args.study else None
     options = ReportOptions.quick(names) if args.quick else ReportOptions(studies=names)

@@ -39,8 +39,10 @@ def run(args: argparse.Namespace) -> int:
     params = params_from_args(args)
     out = None
     if args.out:
+        from rpcsym.figures import use_agg
         from rpcsym.report import check_output_folder
 
+        use_agg()
         out = check_output_folder(args.out)
     collected = {}
     for name in names:

@@ -25,7 +25,9 @@ def run(args: argparse.Namespace) -> int:
     params = params_from_args(args)
     result = trim(params)
     if args.out:
-        from rpcsym.figures import save, trim_figure
+        from rpcsym.figures import save, trim_figure, use_agg
+
+        use_agg()
 
         out = Path(args.out)
         if out.parent and not out.parent.is_dir():
