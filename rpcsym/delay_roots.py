@@ -1,0 +1,497 @@
+"""Rightmost characteristic roots of the delayed closed loop.
+
+Closing the loop ``H_nom(s) = C (sI - A)^-1 B`` with the uncertainty operator ``K(s) = G exp(-s tau)`` as a
+negative feedback, ``u(t) = -G y(t - tau)``, gives the retarded delay differential equation
+
+    x'(t) = A x(t) + A_1 x(t - tau),    A_1 = -G B C,
+
+whose characteristic roots are the zeros of ``det(sI - A + G e^{-s tau} B C) = det(sI - A) (1 + G e^{-s tau}
+H(s))``. They split into
+
+* the *fixed* roots: eigenvalues of the uncontrollable or unobservable part of ``(A, B, C)`` (for the hover
+  vehicle the attitude integrators at s = 0, which the seat acceleration does not see). They do not depend on
+  ``G`` or ``tau`` and are reported separately (:attr:`DelayRoots.fixed`);
+* the *loop* roots: the zeros of ``1 + G e^{-s tau} H(s)``, computed on a minimal realisation.
+
+Method
+------
+1. **Spectral discretisation of the infinitesimal generator.** Because ``A_1 = -G B C`` has rank one, only
+   the scalar ``v = C x`` needs a history. The equivalent system ``x' = A x - G B v(t - tau)`` has the state
+   ``(x(t), v(t + theta))``, ``theta`` in ``[-tau, 0]``, and the generator ``d/dtheta`` on the history with the
+   boundary value ``v(t + 0) = C x(t)``. Collocating the history at the ``N + 1`` Chebyshev extremal points
+   ``theta_j = tau (cos(j pi / N) - 1) / 2`` (``theta_0 = 0``, ``theta_N = -tau``) with the Chebyshev
+   differentiation matrix gives a matrix of size ``n + N`` (``n`` the minimal order) instead of the
+   ``n (N + 1)`` of the generic method (Breda, Maset and Vermiglio 2005), with the same spectral accuracy:
+   its eigenvalue ``lambda`` is exact up to the error of the collocation polynomial ``p`` (``p' = lambda p``
+   at the ``N`` nodes, ``p(0) = 1``) as an approximation of ``exp(lambda theta)``.
+2. **Order.** That error is below ~1e-8 for ``|lambda| tau <= N - 10`` (measured on the Lambert-W oracle
+   ``s + a + G e^{-s tau} = 0``), and the inaccurate eigenvalues lie far to the left. The default order is
+   ``N = ceil(rho tau) + 12``, with ``rho = 1.05 max(|open-loop poles|, w_c)`` and ``w_c`` the highest
+   frequency where ``G |H(jw)| >= 1`` (a root with ``Re s >= 0`` needs ``G |H(s)| >= 1``): every unstable
+   root and every root near an open-loop pole is inside the trusted disc ``|s| <= (N - 10) / tau``. If one
+   of the ``n`` rightmost roots falls outside the disc, ``N`` is raised and the eigenvalues recomputed.
+3. **Newton polish.** Each trusted eigenvalue with ``Im >= 0`` is refined by Newton's method on
+   ``f(s) = 1 + G e^{-s tau} H(s)``, ``f'(s) = G e^{-s tau} (H'(s) - tau H(s))``, with ``H`` and
+   ``H' = -C (sI - A)^-2 B`` evaluated exactly by back-substitution on the complex Schur form; the conjugates
+   are mirrored, duplicates merged. The result is accurate to about 1e-12 relative.
+
+For ``tau = 0`` the roots are the eigenvalues of ``A - G B C`` (no discretisation).
+"""
+from __future__ import annotations
+
+import math
+import weakref
+from dataclasses import dataclass, field
+
+import numpy as np
+import scipy.linalg
+
+__all__ = ["DelaySystem", "DelayRoots", "delay_system", "rightmost_roots", "chebyshev_order",
+           "UNSTABLE_ATOL"]
+
+#: A root counts as unstable when its real part exceeds this (rad/s). Fixed roots at the origin that belong
+#: to defective (Jordan) blocks are computed with errors of order sqrt(eps) ||A||, hence not 0.
+UNSTABLE_ATOL = 1e-6
+
+#: Relative rank tolerance of the controllability/observability staircase.
+_RANK_RTOL = 1e-9
+
+_CACHE: "weakref.WeakKeyDictionary" = weakref.WeakKeyDictionary()
+
+
+# --- the prepared system -------------------------------------------------------------------------------
+def _staircase(A: np.ndarray, B: np.ndarray, rtol: float) -> tuple[np.ndarray, int]:
+    """Orthogonal ``Q`` with ``Q^T A Q = [[Ac, *], [0, Anc]]``, ``Q^T B = [Bc; 0]``; returns ``Q, nc``."""
+    n = A.shape[0]
+    Q = np.eye(n)
+    At = A.copy()
+    scale_a = max(np.linalg.norm(A, 2), np.finfo(float).tiny)
+    block = B.copy()
+    scale = max(np.linalg.norm(B, 2), np.finfo(float).tiny)
+    k = 0
+    while k < n:
+        U, sv, _ = np.linalg.svd(block, full_matrices=True)
+        r = int(np.sum(sv > rtol * scale))
+        if r == 0:
+            break
+        T = np.eye(n)
+        T[k:, k:] = U
+        At = T.T @ At @ T
+        Q = Q @ T
+        block = At[k + r:, k:k + r]
+        k += r
+        scale = scale_a
+    return Q, k
+
+
+def _minimal(A, B, C, rtol=_RANK_RTOL):
+    """Minimal realisation ``(Am, Bm, Cm)`` and the eigenvalues of the removed (fixed) part."""
+    Q, nc = _staircase(A, B, rtol)
+    At, Bt, Ct = Q.T @ A @ Q, Q.T @ B, C @ Q
+    fixed = [np.linalg.eigvals(At[nc:, nc:])] if nc < A.shape[0] else []
+    Ac, Bc, Cc = At[:nc, :nc], Bt[:nc], Ct[:, :nc]
+    Q2, no = _staircase(Ac.T, Cc.T, rtol)
+    Ao, Bo, Co = Q2.T @ Ac @ Q2, Q2.T @ Bc, Cc @ Q2
+    if no < nc:
+        fixed.append(np.linalg.eigvals(Ao[no:, no:]))
+    fixed = np.concatenate(fixed) if fixed else np.zeros(0, complex)
+    return Ao[:no, :no], Bo[:no], Co[:, :no], fixed.astype(complex)
+
+
+class DelaySystem:
+    """A strictly proper SISO loop ``H(s) = C (sI - A)^-1 B`` prepared for delayed-feedback analysis.
+
+    Holds a minimal realisation (orthogonal staircase, relative rank tolerance 1e-9), its complex Schur
+    form for fast exact evaluation of ``H`` and ``H'``, the fixed roots (eigenvalues of the removed
+    uncontrollable/unobservable part) and the open-loop poles.
+
+    Parameters
+    ----------
+    A, B, C : array_like
+        Shapes (n, n), (n, 1), (1, n).
+    D : array_like, optional
+        Must be zero: a feedthrough would make the delayed loop neutral, not retarded.
+
+    Raises
+    ------
+    ValueError
+        Wrong shapes, non-finite entries, a non-zero ``D``, or a loop with ``H = 0``.
+    """
+
+    def __init__(self, A, B, C, D=None):
+        A = np.atleast_2d(np.asarray(A, dtype=float))
+        B = np.asarray(B, dtype=float)
+        C = np.asarray(C, dtype=float)
+        B = B.reshape(-1, 1) if B.ndim == 1 else B
+        C = C.reshape(1, -1) if C.ndim == 1 else C
+        n = A.shape[0]
+        if A.ndim != 2 or A.shape != (n, n):
+            raise ValueError(f"A: must be a square matrix, got shape {A.shape}")
+        if B.shape != (n, 1):
+            raise ValueError(f"B: must have shape ({n}, 1) (SISO loop), got {B.shape}")
+        if C.shape != (1, n):
+            raise ValueError(f"C: must have shape (1, {n}) (SISO loop), got {C.shape}")
+        for name, m in (("A", A), ("B", B), ("C", C)):
+            if not np.all(np.isfinite(m)):
+                raise ValueError(f"{name}: entries must be finite")
+        if D is not None:
+            D = np.asarray(D, dtype=float)
+            if D.size != 1:
+                raise ValueError(f"D: must be 1x1 (SISO loop), got shape {D.shape}")
+            if D.reshape(()) != 0.0:
+                raise ValueError(f"D: must be 0 (strictly proper loop; a feedthrough makes the delayed loop "
+                                 f"neutral), got {float(D.reshape(())):g}")
+        self.A, self.B, self.C = A, B, C
+        self.open_loop_poles = np.linalg.eigvals(A)
+        Am, Bm, Cm, fixed = _minimal(A, B, C)
+        if Am.shape[0] == 0:
+            raise ValueError("A, B, C: the loop transfer function is identically zero (no controllable and "
+                             "observable state)")
+        self.Am, self.Bm, self.Cm = Am, Bm, Cm
+        self.fixed = fixed
+        T, Z = scipy.linalg.schur(Am.astype(complex), output="complex")
+        self._T = T
+        self._diag = np.diag(T).copy()
+        self._b = (Z.conj().T @ Bm)[:, 0]
+        self._c = (Cm @ Z)[0]
+        self.poles = self._diag.copy()
+        # leading Markov parameter: H(s) ~ c A^(m-1) b / s^m for large s
+        v = Bm[:, 0]
+        for m in range(1, Am.shape[0] + 1):
+            mk = float(Cm[0] @ v)
+            if abs(mk) > 1e-12 * np.linalg.norm(Cm) * np.linalg.norm(v):
+                break
+            v = Am @ v
+        self.relative_degree = m
+        self.markov = mk
+
+    @property
+    def order(self) -> int:
+        """Order of the minimal realisation."""
+        return self.Am.shape[0]
+
+    def __repr__(self) -> str:
+        return f"DelaySystem(order {self.A.shape[0]}, minimal {self.order}, {self.fixed.size} fixed roots)"
+
+    def _solve(self, s: np.ndarray, derivative: bool):
+        T, d = self._T, self._diag
+        n = d.size
+        X = np.empty((n,) + s.shape, dtype=complex)
+        for i in range(n - 1, -1, -1):
+            rhs = self._b[i] + (np.tensordot(T[i, i + 1:], X[i + 1:], axes=1) if i < n - 1 else 0.0)
+            X[i] = rhs / (s - d[i])
+        H = np.tensordot(self._c, X, axes=1)
+        if not derivative:
+            return H, None
+        Y = np.empty_like(X)
+        for i in range(n - 1, -1, -1):
+            rhs = X[i] + (np.tensordot(T[i, i + 1:], Y[i + 1:], axes=1) if i < n - 1 else 0.0)
+            Y[i] = rhs / (s - d[i])
+        return H, -np.tensordot(self._c, Y, axes=1)
+
+    def response(self, s) -> np.ndarray:
+        """``H(s)`` at complex ``s`` (rad/s), shape of ``s``."""
+        s = np.asarray(s, dtype=complex)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            return self._solve(s, False)[0]
+
+    def response_and_derivative(self, s) -> tuple[np.ndarray, np.ndarray]:
+        """``H(s)`` and ``dH/ds``, shape of ``s``."""
+        s = np.asarray(s, dtype=complex)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            return self._solve(s, True)
+
+    def delay_matrices(self, gain: float) -> tuple[np.ndarray, np.ndarray]:
+        """``A`` and ``A_1 = -G B C`` of ``x' = A x + A_1 x(t - tau)`` (full, non-minimal state)."""
+        return self.A, -float(gain) * (self.B @ self.C)
+
+    @property
+    def _wc_grid(self):
+        g = getattr(self, "_wc_cache", None)
+        if g is None:
+            mags = np.abs(np.concatenate([self.poles, self.open_loop_poles]))
+            hi = max(float(np.max(mags)) if mags.size else 1.0, 1e-3)
+            lo = max(float(np.min(mags[mags > 0])) if np.any(mags > 0) else 1.0, 1e-6)
+            w = np.unique(np.concatenate([np.geomspace(lo * 1e-3, hi * 1e3, 1500),
+                                          np.abs(self.poles.imag[self.poles.imag != 0])]))
+            g = (w, np.abs(self.response(1j * w)))
+            self._wc_cache = g
+        return g
+
+    def crossover_bound(self, gain: float) -> float:
+        """Highest frequency (rad/s) where ``gain |H(jw)| >= 1`` on a grid, with the asymptote beyond it; 0 if none."""
+        w, mag = self._wc_grid
+        above = np.nonzero(gain * mag >= 1.0)[0]
+        if above.size == 0:
+            return 0.0
+        if above[-1] == w.size - 1:  # beyond the grid: |H| ~ |markov| / w^m
+            return float((gain * abs(self.markov)) ** (1.0 / self.relative_degree))
+        return float(w[above[-1] + 1])
+
+
+def delay_system(system) -> DelaySystem:
+    """A :class:`DelaySystem` from a loop-like object or arrays.
+
+    Parameters
+    ----------
+    system : DelaySystem, loop-like or tuple
+        A :class:`DelaySystem` (returned as is); an object with ``state_space()`` returning ``(A, B, C, D)``
+        (e.g. :class:`rpcsym.loop.Loop`; the prepared system is cached per object); an object with a
+        ``loop`` attribute (e.g. a stability map); or a tuple ``(A, B, C)`` or ``(A, B, C, D)``.
+
+    Raises
+    ------
+    ValueError
+        Anything else, or an invalid state space.
+    """
+    if isinstance(system, DelaySystem):
+        return system
+    if isinstance(system, (tuple, list)):
+        if len(system) not in (3, 4):
+            raise ValueError(f"system: a tuple must be (A, B, C) or (A, B, C, D), got {len(system)} items")
+        return DelaySystem(*system)
+    if not hasattr(system, "state_space") and hasattr(system, "loop"):
+        system = system.loop
+    if hasattr(system, "state_space"):
+        try:
+            cached = _CACHE.get(system)
+        except TypeError:
+            cached = None
+        if cached is not None:
+            return cached
+        prepared = DelaySystem(*system.state_space())
+        try:
+            _CACHE[system] = prepared
+        except TypeError:
+            pass
+        return prepared
+    raise ValueError(f"system: expected a loop with state_space(), a DelaySystem or (A, B, C), "
+                     f"got {type(system).__name__}")
+
+
+def check_gain_delay(gain, delay) -> tuple[float, float]:
+    """Validated scalar ``(gain, delay)``; ``ValueError`` naming the field otherwise."""
+    out = []
+    for name, value, unit in (("gain", gain, "-"), ("delay", delay, "s")):
+        try:
+            x = float(value)
+        except (TypeError, ValueError):
+            raise ValueError(f"{name}: value {value!r} is not a number") from None
+        if not math.isfinite(x) or x < 0:
+            raise ValueError(f"{name}: value {x!r} outside the allowed range [0, inf) ({unit})")
+        out.append(x)
+    return out[0], out[1]
+
+
+# --- spectral discretisation --------------------------------------------------------------------------
+def _cheb(N: int) -> np.ndarray:
+    """Chebyshev differentiation matrix on the N+1 extremal points cos(j pi / N) (Trefethen)."""
+    x = np.cos(np.pi * np.arange(N + 1) / N)
+    c = np.ones(N + 1)
+    c[0] = c[-1] = 2.0
+    c *= (-1.0) ** np.arange(N + 1)
+    dX = x[:, None] - x[None, :]
+    D = np.outer(c, 1.0 / c) / (dX + np.eye(N + 1))
+    return D - np.diag(D.sum(axis=1))
+
+
+_CHEB_CACHE: dict[int, np.ndarray] = {}
+
+#: Trusted radius of the order-N discretisation: ``|lambda| tau <= N - _TRUST_MARGIN``.
+_TRUST_MARGIN = 10
+_ORDER_EXTRA = 12
+_ORDER_MAX = 600
+
+
+def chebyshev_order(system, gain: float, delay: float) -> int:
+    """Default discretisation order ``N = ceil(rho tau) + 12`` (see the module docstring)."""
+    sys_ = delay_system(system)
+    gain, delay = check_gain_delay(gain, delay)
+    rho = 1.05 * max(float(np.max(np.abs(sys_.poles))), sys_.crossover_bound(gain))
+    return int(min(_ORDER_MAX, math.ceil(rho * delay) + _ORDER_EXTRA))
+
+
+def discretised_generator(system, gain: float, delay: float, order: int) -> np.ndarray:
+    """The ``(n + N) x (n + N)`` collocation matrix of the delayed loop (minimal state, N = ``order``)."""
+    sys_ = delay_system(system)
+    N = int(order)
+    Dc = _CHEB_CACHE.get(N)
+    if Dc is None:
+        Dc = _CHEB_CACHE.setdefault(N, _cheb(N))
+    Dt = (2.0 / delay) * Dc
+    n = sys_.order
+    M = np.zeros((n + N, n + N))
+    M[:n, :n] = sys_.Am
+    M[:n, n + N - 1] = -gain * sys_.Bm[:, 0]
+    M[n:, :n] = np.outer(Dt[1:, 0], sys_.Cm[0])
+    M[n:, n:] = Dt[1:, 1:]
+    return M
+
+
+# --- Newton ---------------------------------------------------------------------------------------------
+def _newton(sys_: DelaySystem, gain: float, delay: float, s0: np.ndarray, tol: float = 1e-13,
+            maxiter: int = 40) -> tuple[np.ndarray, np.ndarray]:
+    s = s0.astype(complex).copy()
+    done = np.zeros(s.shape, bool)
+    real = s.imag == 0
+    for _ in range(maxiter):
+        act = np.nonzero(~done)[0]
+        if act.size == 0:
+            break
+        sa = s[act]
+        H, dH = sys_.response_and_derivative(sa)
+        with np.errstate(over="ignore", invalid="ignore", divide="ignore"):
+            q = gain * np.exp(-sa * delay) * H
+            step = (1.0 + q) / (q * (dH / H - delay))
+        step = np.where(real[act], step.real, step)
+        bad = ~np.isfinite(step)
+        step[bad] = 0.0
+        s[act] = sa - step
+        fin = np.abs(step) <= tol * np.maximum(1.0, np.abs(s[act]))
+        done[act[fin & ~bad]] = True
+        s[act[bad]] = np.nan
+        done[act[bad]] = True
+    ok = done & np.isfinite(s)
+    return s, ok
+
+
+def _dedupe(s: np.ndarray, rtol: float = 1e-8) -> np.ndarray:
+    out: list[complex] = []
+    for z in s[np.argsort(-s.real)]:
+        if not any(abs(z - y) <= rtol * max(1.0, abs(z)) for y in out):
+            out.append(z)
+    return np.array(out, dtype=complex)
+
+
+def _sort(s: np.ndarray) -> np.ndarray:
+    return s[np.lexsort((-s.imag, -np.round(s.real, 12)))]
+
+
+# --- result ----------------------------------------------------------------------------------------------
+@dataclass
+class DelayRoots:
+    """Characteristic roots of the delayed closed loop at one ``(delay, gain)``.
+
+    Attributes
+    ----------
+    roots : ndarray, complex
+        The rightmost loop roots (zeros of ``1 + G e^{-s tau} H(s)``), rad/s, sorted by decreasing real part
+        (a conjugate pair: positive imaginary part first).
+    unstable_count : int
+        Number of characteristic roots with ``Re s > UNSTABLE_ATOL`` (all loop roots found, plus the
+        unstable fixed roots); each root of a conjugate pair counts once.
+    fixed : ndarray, complex
+        Roots not moved by the loop (uncontrollable or unobservable modes of ``(A, B, C)``).
+    gain, delay : float
+        ``G`` (-) and ``tau`` (s).
+    order : int
+        Chebyshev order ``N`` used (0 for ``tau = 0``).
+    residual : ndarray
+        ``|1 + G e^{-s tau} H(s)|`` at :attr:`roots`.
+    all_roots : ndarray, complex
+        Every polished loop root inside the trusted disc, sorted like :attr:`roots`.
+    """
+
+    roots: np.ndarray
+    unstable_count: int
+    fixed: np.ndarray
+    gain: float
+    delay: float
+    order: int
+    residual: np.ndarray
+    all_roots: np.ndarray = field(repr=False)
+
+    @property
+    def rightmost(self) -> complex:
+        """The rightmost loop root."""
+        return complex(self.roots[0])
+
+    def to_dict(self) -> dict:
+        """JSON-ready: roots as ``{"real", "imag"}`` (rad/s) rightmost first, the unstable count, the fixed roots."""
+        def pairs(z):
+            return [{"real": float(r.real), "imag": float(r.imag)} for r in z]
+
+        return {"gain": self.gain, "delay": self.delay, "roots": pairs(self.roots),
+                "unstable_count": int(self.unstable_count), "fixed": pairs(_sort(self.fixed)),
+                "order": int(self.order)}
+
+
+def rightmost_roots(system, gain: float, delay: float, n: int = 10, order: int | None = None) -> DelayRoots:
+    """Rightmost characteristic roots of ``x' = A x - G B C x(t - tau)``.
+
+    Parameters
+    ----------
+    system : loop-like, DelaySystem or (A, B, C)
+        The open loop ``H_nom``; see :func:`delay_system`.
+    gain : float
+        ``G_Y >= 0`` (-).
+    delay : float
+        ``tau_Y >= 0`` (s).
+    n : int
+        Number of loop roots to return (a conjugate pair cut by ``n`` is completed), >= 1.
+    order : int, optional
+        Chebyshev order ``N`` (>= 2); default :func:`chebyshev_order`, raised automatically when one of
+        the ``n`` rightmost roots lies outside the trusted disc ``|s| <= (N - 10) / tau``. A given
+        ``order`` is used as is.
+
+    Returns
+    -------
+    DelayRoots
+
+    Raises
+    ------
+    ValueError
+        Negative or non-finite gain or delay, ``n < 1``, ``order < 2``.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> r = rightmost_roots(([[-1.0]], [[1.0]], [[1.0]]), gain=2.0, delay=0.5)
+    >>> bool(abs(r.rightmost + 1 + 2 * np.exp(-0.5 * r.rightmost)) < 1e-12)
+    True
+    """
+    sys_ = delay_system(system)
+    gain, delay = check_gain_delay(gain, delay)
+    if isinstance(n, bool) or not isinstance(n, (int, np.integer)) or n < 1:
+        raise ValueError(f"n: value {n!r} outside the allowed range: an integer >= 1")
+    if order is not None and (isinstance(order, bool) or not isinstance(order, (int, np.integer)) or order < 2):
+        raise ValueError(f"order: value {order!r} outside the allowed range: an integer >= 2")
+
+    if delay == 0.0 or gain == 0.0:
+        ev = np.linalg.eigvals(sys_.Am - gain * (sys_.Bm @ sys_.Cm))
+        ev = np.where(np.abs(ev.imag) <= 1e-12 * np.maximum(1.0, np.abs(ev)), ev.real + 0j, ev)
+        found = _sort(ev)
+        used = 0
+    else:
+        auto = order is None
+        N = chebyshev_order(sys_, gain, delay) if auto else int(order)
+        while True:
+            ev = np.linalg.eigvals(discretised_generator(sys_, gain, delay, N))
+            trust = (N - _TRUST_MARGIN) / delay if auto else np.inf
+            ev = ev[np.abs(ev) <= max(trust, 0.0)] if auto else ev
+            scale = np.maximum(1.0, np.abs(ev))
+            real = np.abs(ev.imag) <= 1e-9 * scale
+            start = np.concatenate([ev[real].real + 0j, ev[~real & (ev.imag > 0)]])
+            s, ok = _newton(sys_, gain, delay, start)
+            s = s[ok]
+            s = np.where(np.abs(s.imag) <= 1e-12 * np.maximum(1.0, np.abs(s)), s.real + 0j, s)
+            s = _dedupe(s)
+            upper = s[s.imag > 0]
+            found = _sort(np.concatenate([s, upper.conj()]))
+            if not auto or N >= _ORDER_MAX:
+                break
+            top = found[:n]
+            reach = float(np.max(np.abs(top))) * delay if top.size else 0.0
+            if found.size >= n and reach <= N - _TRUST_MARGIN:
+                break
+            N = int(min(_ORDER_MAX, max(math.ceil(1.5 * N), math.ceil(reach) + _TRUST_MARGIN + 2)))
+        used = N
+    k = min(n, found.size)
+    if 0 < k < found.size and found[k - 1].imag > 0 and np.isclose(found[k].conj(), found[k - 1]):
+        k += 1
+    roots = found[:k]
+    with np.errstate(over="ignore", invalid="ignore"):
+        residual = np.abs(1.0 + gain * np.exp(-roots * delay) * sys_.response(roots))
+    unstable = int(np.sum(found.real > UNSTABLE_ATOL) + np.sum(sys_.fixed.real > UNSTABLE_ATOL))
+    return DelayRoots(roots=roots, unstable_count=unstable, fixed=sys_.fixed.copy(), gain=gain, delay=delay,
+                      order=used, residual=residual, all_roots=found)
