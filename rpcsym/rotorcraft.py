@@ -63,7 +63,8 @@ class Rotorcraft:
 
     @cached_property
     def _all_derivatives(self):
-        return self._module.derivatives(self.params.matrix_vector())
+        module = importlib.import_module(self._module.__name__ + "_derivatives")
+        return module.derivatives(self.params.matrix_vector())
 
     def derivatives(self, name: str) -> Mapping[str, np.ndarray]:
         """Partial derivatives of the non-dimensional matrices with respect to one parameter.

@@ -1,0 +1,139 @@
+"""One blade in the rotating frame: linearised generalised forces by virtual work.
+
+For a blade at azimuth psi the virtual work of inertial and aerodynamic loads on every point gives the
+generalised forces of its flap ``b`` and lag ``z`` perturbations, of the airframe angles ``ax`` and ``ay``
+(the blade's share of the hub loads), and the moment about the feathering axis that the pitch bearing
+carries. Root springs and lag dampers act on ``b`` and ``z`` only (they are internal to hub and blade).
+
+All results are linear in the plain symbols of :data:`STATE_SYMBOLS` (value, rate and acceleration of
+each coordinate, in seconds) and in the pitch perturbation ``dtheta``, with coefficients that are
+trigonometric polynomials in ``psi``.
+"""
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass
+
+import sympy as sp
+
+from . import kinematics as kin
+from .aero import linearised_section_forces, section_pitch
+from .symbols import (C_lag, K_beta, K_zeta, Omega, R, ax, ay, b, dtheta, e, eps, lam, m_line, psi, r, r0, t, z)
+
+#: coordinate name -> (value, rate, acceleration) plain symbols
+STATE_SYMBOLS = {
+    name: sp.symbols(f"{name}_0 {name}_1 {name}_2", real=True)
+    for name in ("b", "z", "ax", "ay")
+}
+_FUNCS = {"b": b, "z": z, "ax": ax, "ay": ay}
+
+
+def to_plain(expr):
+    """Replace the coordinate functions of time and their derivatives by plain symbols; Omega t -> psi."""
+    reps = {}
+    for name, f in _FUNCS.items():
+        s0, s1, s2 = STATE_SYMBOLS[name]
+        reps[f.diff(t, 2)] = s2
+    expr = expr.subs(reps)
+    reps = {f.diff(t): STATE_SYMBOLS[n][1] for n, f in _FUNCS.items()}
+    expr = expr.subs(reps)
+    reps = {f: STATE_SYMBOLS[n][0] for n, f in _FUNCS.items()}
+    expr = expr.subs(reps)
+    return expr.subs(Omega * t, psi)
+
+
+def integrate_radially(expr, lower, upper):
+    """Integral over r of a polynomial in r (term by term, exact)."""
+    expr = sp.expand(expr)
+    terms = sp.collect(expr, r, evaluate=False)
+    total = sp.Integer(0)
+    for power, coeff in terms.items():
+        n = sp.degree(power, r) if power != 1 else 0
+        total += coeff * (upper ** (n + 1) - lower ** (n + 1)) / (n + 1)
+    return total
+
+
+def _dot(u, v):
+    return sp.expand((u.T * v)[0, 0])
+
+
+def _cross(u, v):
+    return u.cross(v)
+
+
+@dataclass
+class BladeLoads:
+    """Linearised generalised forces of one blade (N m per rad, symbols of :data:`STATE_SYMBOLS`).
+
+    Attributes
+    ----------
+    linear : dict
+        ``{'b', 'z', 'ax', 'ay', 'theta'}`` -> first-order generalised force (``theta``: the moment about
+        the feathering axis).
+    trim : dict
+        The same at zeroth order (steady loads of the trimmed blade).
+    """
+
+    linear: dict
+    trim: dict
+
+
+def _segment_loads(seg: kin.Segment, mass_limits, aero_limits, feather, shaft):
+    """Zeroth- and first-order generalised forces contributed by one radial segment."""
+    p0, p1, p2 = seg.position
+    v0, v1 = p0.diff(t), p1.diff(t)
+    a0, a1 = v0.diff(t), v1.diff(t)
+    F0, F1 = seg.frame
+    arm0, arm1 = seg.arm
+    # air velocity relative to the point: inflow along the shaft axis, fixed in the hub frame
+    w0 = -lam * Omega * R * shaft[0] - v0
+    w1 = -lam * Omega * R * shaft[1] - v1
+    wb0 = F0.T * w0
+    wb1 = F0.T * w1 + F1.T * w0
+    u_t = (-wb0[1], -wb1[1])
+    u_p = (-wb0[2], -wb1[2])
+    (fy0, fz0), (fy1, fz1) = linearised_section_forces(u_t, u_p, (section_pitch(r), dtheta))
+    yb0, zb0 = F0[:, 1], F0[:, 2]
+    yb1, zb1 = F1[:, 1], F1[:, 2]
+    f0 = yb0 * fy0 + zb0 * fz0
+    f1 = yb0 * fy1 + zb0 * fz1 + yb1 * fy0 + zb1 * fz0
+    # virtual displacements of the coordinates and of the pitch-bearing rotation
+    jac = {name: (p1.diff(fn), p2.diff(fn)) for name, fn in _FUNCS.items()}
+    jac["theta"] = (_cross(feather[0], arm0), _cross(feather[0], arm1) + _cross(feather[1], arm0))
+    lin, trim = {}, {}
+    # steady aerodynamic moment of the blade about the shaft axis (rotor torque share)
+    trim["yaw"] = integrate_radially(to_plain(_dot(f0, _cross(shaft[0], arm0))), *aero_limits)
+    for name, (j1, j2) in jac.items():
+        inertial_lin = -(_dot(a1, j1) + _dot(a0, j2))
+        inertial_trim = -_dot(a0, j1)
+        aero_lin = _dot(f1, j1) + _dot(f0, j2)
+        aero_trim = _dot(f0, j1)
+        lin[name] = (integrate_radially(m_line * to_plain(inertial_lin), *mass_limits)
+                     + integrate_radially(to_plain(aero_lin), *aero_limits))
+        trim[name] = (integrate_radially(m_line * to_plain(inertial_trim), *mass_limits)
+                      + integrate_radially(to_plain(aero_trim), *aero_limits))
+    return lin, trim
+
+
+def blade_loads(verbose: bool = False) -> BladeLoads:
+    """Derive the linearised generalised forces of one blade at azimuth psi.
+
+    Mass is uniform from r0 to R (see :mod:`derive.symbols`); aerodynamic loads act from the rotor centre
+    to the tip (the lift of the innermost strip is negligible and this keeps the classical gamma/8 flap
+    damping of the centre-spring blade).
+    """
+    t_start = time.perf_counter()
+    feather = kin.feathering_axis()
+    shaft = kin.shaft_axis()
+    inner = _segment_loads(kin.inboard_segment(), (r0, e), (0, e), feather, shaft)
+    outer = _segment_loads(kin.outboard_segment(), (e, R), (e, R), feather, shaft)
+    lin = {k: inner[0][k] + outer[0][k] for k in inner[0]}
+    trim = {k: inner[1][k] + outer[1][k] for k in inner[1]}
+    trim["yaw"] = sp.simplify(trim["yaw"])
+    b0, b1, _ = STATE_SYMBOLS["b"]
+    z0, z1, _ = STATE_SYMBOLS["z"]
+    lin["b"] += -K_beta * b0
+    lin["z"] += -K_zeta * z0 - C_lag * z1
+    if verbose:
+        print(f"  blade loads derived in {time.perf_counter() - t_start:.1f} s")
+    return BladeLoads(lin, trim)

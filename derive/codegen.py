@@ -1,0 +1,242 @@
+"""Code generation (jinja2) of the numeric matrix functions and their parameter derivatives.
+
+For each variant two modules are written:
+
+* ``generated/<variant>.py``: ``matrices(p) -> (M, C, K, B, D)``;
+* ``generated/<variant>_derivatives.py``: ``derivatives(p) -> (dM, dC, dK, dB, dD)`` with the parameter
+  axis before the matrix axes, computed by forward accumulation on the CSE graph of the matrices (each CSE
+  intermediate gets its own derivative, from the small expression that defines it; no finite differences).
+
+Each module is one joint CSE (``sympy.cse``) over all its outputs, printed through a printer subclass, with
+deterministic ordering. Both functions take a batch of parameter sets ``p`` of shape (..., n_params).
+A readable dump of every closed-form entry is written to ``generated/entries.md``.
+"""
+from __future__ import annotations
+
+import hashlib
+from pathlib import Path
+
+import jinja2
+import sympy as sp
+from sympy.printing.lambdarepr import LambdaPrinter
+
+from rpcsym.parameters import MATRIX_PARAMETERS, SPEC_BY_NAME
+
+from .assemble import Model
+from .symbols import INPUT_NAMES, PARAMETER_SYMBOLS, Q_NAMES
+
+ROOT = Path(__file__).resolve().parent.parent
+TEMPLATES = Path(__file__).resolve().parent / "templates"
+MATRIX_NAMES = ("M", "C", "K", "B", "D")
+
+
+class ModelPrinter(LambdaPrinter):
+    """Prints sympy expressions as Python using the bare names sqrt, sin, cos bound in the function."""
+
+    def _print_sin(self, expr):
+        return f"sin({self._print(expr.args[0])})"
+
+    def _print_cos(self, expr):
+        return f"cos({self._print(expr.args[0])})"
+
+    def _print_Pow(self, expr, rational=False):
+        base, exp = expr.as_base_exp()
+        if exp == sp.Rational(1, 2):
+            return f"sqrt({self._print(base)})"
+        if exp == -sp.Rational(1, 2):
+            return f"(1/sqrt({self._print(base)}))"
+        return super()._print_Pow(expr, rational=rational)
+
+
+def inputs_hash() -> str:
+    """sha256 of the derivation sources (derive/*.py, templates, the parameter registry)."""
+    h = hashlib.sha256()
+    files = sorted(Path(__file__).resolve().parent.glob("*.py")) + sorted(TEMPLATES.glob("*.j2"))
+    files.append(ROOT / "rpcsym" / "parameters.py")
+    for f in files:
+        h.update(f.name.encode())
+        h.update(f.read_bytes())
+    return h.hexdigest()
+
+
+def _check_symbols(exprs):
+    allowed = set(PARAMETER_SYMBOLS)
+    for ex in exprs:
+        extra = ex.free_symbols - allowed
+        if extra:
+            names = ", ".join(str(s) for s in sp.ordered(extra))
+            raise ValueError(f"refusing to generate: expression holds undeclared symbol(s) {names}")
+
+
+def _outputs(model: Model):
+    """Nonzero entries in deterministic order: list of (matrix name, (i, j), expr)."""
+    out = []
+    for name in MATRIX_NAMES:
+        mat = getattr(model, name)
+        for i in range(mat.shape[0]):
+            for j in range(mat.shape[1]):
+                if mat[i, j] != 0:
+                    out.append((name, (i, j), mat[i, j]))
+    return out
+
+
+def _cse(exprs):
+    syms = sp.numbered_symbols("x")
+    return sp.cse(exprs, symbols=syms, order="canonical")
+
+
+def _count_ops(lines_exprs):
+    return sum(sp.count_ops(e) for e in lines_exprs)
+
+
+def _render(context: dict) -> str:
+    env = jinja2.Environment(loader=jinja2.FileSystemLoader(str(TEMPLATES)), trim_blocks=True,
+                             lstrip_blocks=True, keep_trailing_newline=True, undefined=jinja2.StrictUndefined)
+    return env.get_template("matrices.py.j2").render(**context)
+
+
+def _common_context(model: Model):
+    import sympy
+
+    return dict(
+        generator="derive/codegen.py",
+        sympy_version=sympy.__version__,
+        inputs_hash=inputs_hash(),
+        variant=model.variant,
+        variant_repr=repr(model.variant),
+        n_params=len(MATRIX_PARAMETERS),
+        params=[(n, SPEC_BY_NAME[n].unit) for n in MATRIX_PARAMETERS],
+        param_names=repr(tuple(MATRIX_PARAMETERS)),
+        param_list=list(MATRIX_PARAMETERS),
+        states=repr(tuple(Q_NAMES)),
+        inputs=repr(tuple(INPUT_NAMES)),
+    )
+
+
+def _shape(model: Model, name: str):
+    return tuple(getattr(model, name).shape)
+
+
+def generate_matrices(model: Model) -> str:
+    """Source of ``generated/<variant>.py``."""
+    printer = ModelPrinter()
+    outs = _outputs(model)
+    exprs = [e for _, _, e in outs]
+    _check_symbols(exprs)
+    repl, reduced = _cse(exprs)
+    body = [f"{printer.doprint(s)} = {printer.doprint(e)}" for s, e in repl]
+    grouped = {n: [] for n in MATRIX_NAMES}
+    for (name, (i, j), _), red in zip(outs, reduced):
+        grouped[name].append((f"{i}, {j}", printer.doprint(red)))
+    ctx = _common_context(model)
+    ctx.update(
+        title=f"Matrices M, C, K, B, D of the 6-DOF air-resonance model ({model.variant} blade pitch).",
+        description=("M q'' + C q' + K q = B u and y = R Omega^2 D q'' (psi derivatives, rows divided by "
+                     "(N_b/2) I_beta Omega^2), q = " + ", ".join(Q_NAMES) + "; u = " + ", ".join(INPUT_NAMES)
+                     + "; y = lateral seat acceleration."),
+        returns=("M, C, K : ndarray, shape (..., 6, 6)\nB : ndarray, shape (..., 6, 2)\n"
+                 "D : ndarray, shape (..., 1, 6)"),
+        function="matrices",
+        function_doc="Evaluate M, C, K, B, D for one or a batch of parameter sets (see the module docstring).",
+        body=body,
+        outputs=[(n, repr(_shape(model, n)), grouped[n]) for n in MATRIX_NAMES],
+        return_tuple="M, C, K, B, D",
+        n_ops=_count_ops([e for _, e in repl] + list(reduced)),
+        n_outputs=len(exprs),
+        extra="",
+    )
+    return _render(ctx)
+
+
+def generate_derivatives(model: Model) -> str:
+    """Source of ``generated/<variant>_derivatives.py`` (forward accumulation on the CSE graph)."""
+    printer = ModelPrinter()
+    outs = _outputs(model)
+    exprs = [e for _, _, e in outs]
+    _check_symbols(exprs)
+    repl, reduced = _cse(exprs)
+    params = list(PARAMETER_SYMBOLS)
+    # derivative symbols of every intermediate, with respect to every parameter (only the nonzero ones)
+    dsym = {}  # (intermediate symbol, k) -> derivative symbol or expression
+    body = []
+    for s, e in repl:
+        body.append(f"{printer.doprint(s)} = {printer.doprint(e)}")
+        frees = [x for x in sp.ordered(e.free_symbols)]
+        for k, pk in enumerate(params):
+            terms = []
+            if pk in e.free_symbols:
+                terms.append(e.diff(pk))
+            for x in frees:
+                dx = dsym.get((x, k))
+                if dx is not None:
+                    terms.append(e.diff(x) * dx)
+            if terms:
+                d = sp.Add(*terms)
+                if d != 0:
+                    name = sp.Symbol(f"d{s}_{k}")
+                    body.append(f"{name} = {printer.doprint(d)}")
+                    dsym[(s, k)] = name
+    grouped = {n: [] for n in MATRIX_NAMES}
+    for (name, (i, j), _), red in zip(outs, reduced):
+        frees = [x for x in sp.ordered(red.free_symbols)]
+        for k, pk in enumerate(params):
+            terms = []
+            if pk in red.free_symbols:
+                terms.append(red.diff(pk))
+            for x in frees:
+                dx = dsym.get((x, k))
+                if dx is not None:
+                    terms.append(red.diff(x) * dx)
+            if terms:
+                d = sp.Add(*terms)
+                if d != 0:
+                    grouped[name].append((f"{k}, {i}, {j}", printer.doprint(d)))
+    ctx = _common_context(model)
+    n = len(MATRIX_PARAMETERS)
+    ctx.update(
+        title=f"Parameter derivatives of M, C, K, B, D ({model.variant} blade pitch).",
+        description=("Analytic partial derivatives d(matrix)/d(parameter), per unit of each parameter, by "
+                     "forward accumulation on the joint CSE graph of the matrices."),
+        returns=(f"dM, dC, dK : ndarray, shape (..., {n}, 6, 6)\ndB : ndarray, shape (..., {n}, 6, 2)\n"
+                 f"dD : ndarray, shape (..., {n}, 1, 6)\n    Axis -3 runs over PARAMETERS."),
+        function="derivatives",
+        function_doc="Evaluate the parameter derivatives for one or a batch of parameter sets.",
+        body=body,
+        outputs=[(f"d{m}", repr((n,) + _shape(model, m)), grouped[m]) for m in MATRIX_NAMES],
+        return_tuple="dM, dC, dK, dB, dD",
+        n_ops=_count_ops([e for _, e in repl] + list(reduced)),
+        n_outputs=len(exprs),
+        extra=f"; derivatives for {n} parameters",
+    )
+    return _render(ctx)
+
+
+def generate_entries(models: list[Model]) -> str:
+    """A readable dump (markdown + LaTeX) of every closed-form nonzero entry of every variant."""
+    import sympy
+
+    lines = [
+        "<!-- generated by `python -m derive`; do not edit by hand -->",
+        f"<!-- sympy {sympy.__version__}; inputs sha256 {inputs_hash()} -->",
+        "# Closed-form matrix entries",
+        "",
+        "`M q'' + C q' + K q = B u`, `y = R Omega^2 D q''`; primes are derivatives with respect to psi = Omega t;",
+        "rows divided by (N_b/2) I_beta Omega^2. States q = [" + ", ".join(Q_NAMES) + "], inputs u = ["
+        + ", ".join(INPUT_NAMES) + "]. Symbols are the parameter names of `rpcsym params`.",
+        "Entries are written in terms of the parameters only (r0, the inner end of the uniform blade mass,",
+        "appears through the square root sqrt(12 I_beta/m_b - 3 R^2)).",
+        "",
+    ]
+    for model in models:
+        lines.append(f"## Variant `{model.variant}`")
+        lines.append("")
+        for name, (i, j), e in _outputs(model):
+            row = Q_NAMES[i] if name != "D" else "y"
+            col = (INPUT_NAMES[j] if name == "B" else Q_NAMES[j])
+            lines.append(f"### {name}[{row}, {col}]")
+            lines.append("")
+            lines.append("```")
+            lines.append(sp.sstr(e))
+            lines.append("```")
+            lines.append("")
+    return "\n".join(lines) + "\n"

@@ -1,0 +1,127 @@
+"""Frames and the position of every blade point, expanded in the perturbation size.
+
+Frames (all right-handed, see docs/model.md):
+
+* inertial N and hub frames: x aft, y right, z up; the rotor turns counter-clockwise seen from above;
+* airframe B: roll ``ax`` about the forward axis (right side down), then pitch ``ay`` about y (nose up),
+  about the centre of mass; the hub is ``h_hub`` above the centre of mass along the body z axis;
+* shaft frame S of a blade at azimuth psi = Omega t: x_S radial, y_S in the direction of rotation, z_S up;
+* flap: rotation about -y_S by beta = beta0 + b at the rotor centre (centre-spring flap);
+* lag: rotation about -z (of the flapped frame) by z at the lag hinge, a distance e outboard along the
+  flapped blade; blade frame x_b radial, y_b toward the leading edge, z_b normal.
+
+The blade is a rigid line: a point at radius r lies at ``hub + R_flap r x`` inboard of the lag hinge and at
+``hub + R_flap (e x + (r - e) R_lag x)`` outboard of it.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import sympy as sp
+
+from .symbols import Omega, ax, ay, b, beta0, e, eps, h_hub, h_seat, r, t, z
+
+
+def rot_x(a):
+    c, s = sp.cos(a), sp.sin(a)
+    return sp.Matrix([[1, 0, 0], [0, c, -s], [0, s, c]])
+
+
+def rot_y(a):
+    c, s = sp.cos(a), sp.sin(a)
+    return sp.Matrix([[c, 0, s], [0, 1, 0], [-s, 0, c]])
+
+
+def rot_z(a):
+    c, s = sp.cos(a), sp.sin(a)
+    return sp.Matrix([[c, -s, 0], [s, c, 0], [0, 0, 1]])
+
+
+X = sp.Matrix([1, 0, 0])
+Y = sp.Matrix([0, 1, 0])
+Z = sp.Matrix([0, 0, 1])
+
+
+def taylor(expr, order: int):
+    """Coefficients ``[c0, c1, ..., c_order]`` of ``expr`` in powers of ``eps`` (at eps = 0)."""
+    out = []
+    d = expr
+    fact = 1
+    for k in range(order + 1):
+        if k:
+            d = d.diff(eps)
+            fact *= k
+        out.append((d.subs(eps, 0) / fact).applyfunc(sp.expand) if hasattr(d, "applyfunc")
+                   else sp.expand(d.subs(eps, 0) / fact))
+    return out
+
+
+#: airframe attitude (body to inertial), perturbation angles scaled by eps
+R_body = rot_x(-eps * ax) * rot_y(eps * ay)
+#: shaft azimuth
+R_shaft = rot_z(Omega * t)
+#: flap and lag rotations
+R_flap = rot_y(-(beta0 + eps * b))
+R_lag = rot_z(-eps * z)
+
+
+@dataclass(frozen=True)
+class Segment:
+    """A radial segment of the blade: position, velocity-frame and feathering-axis data.
+
+    Attributes
+    ----------
+    position : list of sympy Matrix
+        Taylor coefficients (eps^0, eps^1, eps^2) of the inertial position of the point at radius r.
+    frame : list of sympy Matrix
+        Taylor coefficients (eps^0, eps^1) of the blade-section frame (columns x_b, y_b, z_b).
+    arm : list of sympy Matrix
+        Taylor coefficients (eps^0, eps^1) of the position relative to the hub.
+    """
+
+    position: list
+    frame: list
+    arm: list
+
+
+def _segment(local):
+    """Segment data for a point at ``hub + R_body R_shaft R_flap local`` (local in the flapped frame)."""
+    hub = R_body * (h_hub * Z)
+    rel = R_body * R_shaft * R_flap * local
+    pos = hub + rel
+    return pos, rel
+
+
+def inboard_segment() -> Segment:
+    """Points r < e: they flap with the blade but do not lag."""
+    pos, rel = _segment(r * X)
+    frame = R_body * R_shaft * R_flap
+    return Segment(taylor(pos, 2), taylor(frame, 1), taylor(rel, 1))
+
+
+def outboard_segment() -> Segment:
+    """Points r > e: outboard of the lag hinge."""
+    pos, rel = _segment(e * X + (r - e) * (R_lag * X))
+    frame = R_body * R_shaft * R_flap * R_lag
+    return Segment(taylor(pos, 2), taylor(frame, 1), taylor(rel, 1))
+
+
+def feathering_axis():
+    """Taylor coefficients (eps^0, eps^1) of the feathering (pitch bearing) axis: radial in the hub plane."""
+    return taylor(R_body * R_shaft * X, 1)
+
+
+def shaft_axis():
+    """Taylor coefficients (eps^0, eps^1) of the shaft axis (inflow direction, fixed in the hub frame)."""
+    return taylor(R_body * Z, 1)
+
+
+def seat_lateral_acceleration():
+    """Linear part of the lateral (y, positive right) acceleration of the seat, from the airframe rotation."""
+    pos = R_body * (h_seat * Z)
+    p1 = taylor(pos, 1)[1]
+    return sp.expand(p1.diff(t, 2)[1])
+
+
+#: all degree-of-freedom functions appearing in the kinematics
+DOF_FUNCTIONS = (b, z, ax, ay)
