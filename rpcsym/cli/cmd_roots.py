@@ -1,0 +1,62 @@
+"""``rpcsym roots``: rightmost characteristic roots of the delayed pilot-vehicle loop at one (G_Y, tau_Y)."""
+from __future__ import annotations
+
+import argparse
+import math
+
+from rpcsym.cli.cmd_margin import add_loop_arguments, loop_from_args
+from rpcsym.cli.common import add_json_argument, format_table, print_json
+
+NAME = "roots"
+HELP = "rightmost closed-loop roots and unstable-root count of 1 + G_Y exp(-s tau_Y) H_nom(s) = 0"
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    """``--pilot N --gain G --delay S [--n K] [--order N] [--set ...] [--params F] [--rigid-pitch] [--cxy X]
+    [--json]``."""
+    add_loop_arguments(parser)
+    parser.add_argument("--gain", type=float, required=True, metavar="G", help="loop gain G_Y (-), >= 0")
+    parser.add_argument("--delay", type=float, required=True, metavar="S", help="loop delay tau_Y (s), >= 0")
+    parser.add_argument("--n", dest="n_roots", type=int, default=10, metavar="K",
+                        help="number of roots listed, rightmost first (default 10)")
+    parser.add_argument("--order", type=int, default=None, metavar="N",
+                        help="Chebyshev discretisation order (default: automatic, see rpcsym.delay_roots)")
+    add_json_argument(parser)
+
+
+def _check(args):
+    if not (math.isfinite(args.gain) and args.gain >= 0):
+        raise ValueError(f"--gain: value {args.gain!r} outside the allowed range [0, inf)")
+    if not (math.isfinite(args.delay) and args.delay >= 0):
+        raise ValueError(f"--delay: value {args.delay!r} outside the allowed range [0, inf) (s)")
+    if args.n_roots < 1:
+        raise ValueError(f"--n: value {args.n_roots!r} outside the allowed range [1, inf)")
+    if args.order is not None and args.order < 2:
+        raise ValueError(f"--order: value {args.order!r} outside the allowed range [2, inf)")
+
+
+def run(args: argparse.Namespace) -> int:
+    """Human table by default; ``--json`` prints ``{"roots": [{"real", "imag"}, ...] (rightmost first, rad/s),
+    "unstable_count": k, "fixed": [...], "gain", "delay", "order"}``. ``fixed`` are the roots the loop does not
+    move (modes of the vehicle unseen by the seat acceleration, e.g. the attitude integrators at 0); they are
+    included in ``unstable_count`` only if they are unstable."""
+    from rpcsym.delay_roots import rightmost_roots
+
+    _check(args)
+    lp = loop_from_args(args)
+    res = rightmost_roots(lp, args.gain, args.delay, n=args.n_roots, order=args.order)
+    if args.json:
+        print_json(res.to_dict())
+        return 0
+    rows = []
+    for i, s in enumerate(res.roots, 1):
+        mag = abs(s)
+        zeta = -s.real / mag if mag > 0 else float("nan")
+        rows.append((i, float(s.real), float(s.imag), float(abs(s.imag) / (2 * math.pi)), float(zeta),
+                     "unstable" if s.real > 1e-6 else ""))
+    print(f"{lp!r}: G_Y = {args.gain:g}, tau_Y = {args.delay:g} s (Chebyshev order {res.order})")
+    print(format_table(("#", "real (rad/s)", "imag (rad/s)", "freq (Hz)", "damping (-)", ""), rows))
+    if res.fixed.size:
+        print(f"fixed roots (not moved by the loop): " + ", ".join(f"{z:.3g}" for z in res.fixed))
+    print(f"unstable closed-loop roots: {res.unstable_count}")
+    return 0

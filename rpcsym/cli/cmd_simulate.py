@@ -1,0 +1,64 @@
+"""``rpcsym simulate``: time history of the delayed pilot-vehicle loop after a stick pulse."""
+from __future__ import annotations
+
+import argparse
+import math
+
+from rpcsym.cli.cmd_margin import add_loop_arguments, loop_from_args
+from rpcsym.cli.common import add_json_argument, print_json
+
+NAME = "simulate"
+HELP = "simulate the delayed closed loop (seat acceleration and stick over time) after a stick pulse"
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    """``--pilot N --gain G --delay S --out FILE.png [--t-end S] [--step S] [--pulse AMP DUR] [--set ...]
+    [--params F] [--rigid-pitch] [--cxy X] [--json]``."""
+    add_loop_arguments(parser)
+    parser.add_argument("--gain", type=float, required=True, metavar="G", help="loop gain G_Y (-), >= 0")
+    parser.add_argument("--delay", type=float, required=True, metavar="S", help="loop delay tau_Y (s), >= 0")
+    parser.add_argument("--out", required=True, metavar="FILE.png", help="figure file (format from the suffix)")
+    parser.add_argument("--t-end", dest="t_end", type=float, default=None, metavar="S",
+                        help="duration (s); default: long enough for the rightmost root to grow or decay by "
+                             "1000x, within 2-30 s")
+    parser.add_argument("--step", type=float, default=None, metavar="S",
+                        help="largest time step (s); default 1/40 of the fastest open-loop period")
+    parser.add_argument("--pulse", type=float, nargs=2, default=(1.0, 0.05), metavar=("AMP", "DUR"),
+                        help="stick pulse: amplitude (%%) and duration (s) (default 1 0.05)")
+    add_json_argument(parser)
+
+
+def run(args: argparse.Namespace) -> int:
+    """Write the figure; print its path, the rightmost root and the fitted growth rate (``--json``:
+    ``{"out", "gain", "delay", "t_end", "step", "rightmost_root": {"real", "imag"}, "growth_rate",
+    "unstable_count"}``, rates in 1/s)."""
+    from rpcsym.delay_roots import rightmost_roots
+    from rpcsym.figures import save
+    from rpcsym.simulate import simulate
+
+    for opt, v in (("--gain", args.gain), ("--delay", args.delay)):
+        if not (math.isfinite(v) and v >= 0):
+            raise ValueError(f"{opt}: value {v!r} outside the allowed range [0, inf)")
+    if args.t_end is not None and not (math.isfinite(args.t_end) and 0 < args.t_end <= 600):
+        raise ValueError(f"--t-end: value {args.t_end!r} outside the allowed range (0, 600] (s)")
+    if args.step is not None and not (math.isfinite(args.step) and args.step > 0):
+        raise ValueError(f"--step: value {args.step!r} outside the allowed range (0, inf) (s)")
+    lp = loop_from_args(args)
+    roots = rightmost_roots(lp, args.gain, args.delay, n=2)
+    sigma = roots.rightmost.real
+    t_end = args.t_end
+    if t_end is None:
+        t_end = min(30.0, max(2.0, math.log(1000.0) / max(abs(sigma), 1e-9)))
+    res = simulate(lp, args.gain, args.delay, t_end, step=args.step, pulse=tuple(args.pulse))
+    fig = res.plot()
+    save(fig, args.out)
+    rate = res.growth_rate()
+    if args.json:
+        print_json({"out": str(args.out), "gain": args.gain, "delay": args.delay, "t_end": t_end, "step": res.step,
+                    "rightmost_root": roots.rightmost, "growth_rate": rate,
+                    "unstable_count": roots.unstable_count})
+    else:
+        trend = "grows" if rate > 0 else "decays"
+        print(f"wrote {args.out}: the oscillation {trend} at {rate:+.4g} 1/s (rightmost root "
+              f"{sigma:+.4g} {roots.rightmost.imag:+.4g}j rad/s, {roots.unstable_count} unstable roots)")
+    return 0

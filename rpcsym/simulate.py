@@ -1,0 +1,277 @@
+"""Time-domain simulation of the delayed closed loop ``u(t) = -G y(t - tau) + w(t)`` around ``H_nom``.
+
+Method: exact discretisation on a step ``h = tau / m`` (``m`` an integer, so the delayed samples fall on the
+grid) of ``x' = A x + B u`` with ``u`` piecewise linear between samples (first-order hold):
+
+    x_{k+1} = Phi x_k + Gamma_0 u_k + Gamma_1 (u_{k+1} - u_k),
+    [[Phi, Gamma_0, Gamma_1]] = first block row of expm([[A h, B h, 0], [0, 0, 1], [0, 0, 0]]),
+    u_k = -G C x_{k-m} + w_k.
+
+Since ``m >= 1``, ``u_{k+1}`` depends on ``x_{k+1-m}``, already known: the recurrence is explicit. The only
+approximation is the linear interpolation of the delayed output between samples (local error
+``O(h^2)``); the default step resolves the fastest open-loop mode with about 40 points per period. For
+``tau = 0`` the loop is the ODE ``x' = (A - G B C) x + B w``, discretised the same way.
+
+The history is zero (``x(t) = 0`` for ``t < 0``); the disturbance is an initial state ``x0`` and/or a
+rectangular stick pulse ``w(t)`` (default 1 % for 50 ms).
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+import scipy.linalg
+
+from .delay_roots import check_gain_delay, delay_system
+
+__all__ = ["SimulationResult", "simulate"]
+
+_G_ACCEL = 9.81
+
+
+def _seat_output(loop, A):
+    """Row ``c`` and scalar ``d`` with ``a_Y = c x + d u`` (m/s^2) for an :class:`rpcsym.loop.Loop`, else None."""
+    vehicle = getattr(loop, "vehicle", None)
+    if vehicle is None or not all(hasattr(loop, k) for k in ("g1c", "g1s", "cxy")):
+        return None
+    try:
+        Av, Bv, Cv, Dv = (np.asarray(m, dtype=float) for m in vehicle.state_space())
+        gearing = np.array([[math.radians(loop.g1c)], [loop.cxy * math.radians(loop.g1s)]])
+        n = Av.shape[0]
+        if Cv.shape != (1, n) or A.shape[0] < n or not np.allclose(A[:n, :n], Av):
+            return None
+        c = np.zeros(A.shape[0])
+        c[:n] = Cv[0]
+        d = float((Dv @ gearing).reshape(()))
+        # check against the loop's own vehicle response at one frequency
+        if hasattr(loop, "vehicle_response"):
+            s = 7.0j
+            ref = complex(np.asarray(loop.vehicle_response(s)))
+            mine = complex((Cv @ np.linalg.solve(s * np.eye(n) - Av, Bv @ gearing)).reshape(())) + d
+            if not np.isclose(ref, mine, rtol=1e-8, atol=1e-12):
+                return None
+        return c, d
+    except Exception:  # noqa: BLE001 - not an rpcsym loop: no seat acceleration
+        return None
+
+
+@dataclass
+class SimulationResult:
+    """A simulated trajectory of the delayed closed loop.
+
+    Attributes
+    ----------
+    t : ndarray
+        Time (s).
+    x : ndarray, shape (len(t), n)
+        State of the loop's ``state_space()``.
+    y : ndarray
+        Loop output ``y = C x`` (for an :class:`rpcsym.loop.Loop`: minus the pilot's stick, %).
+    u : ndarray
+        Loop input ``u = -G y(t - tau) + w(t)`` (the stick deflection reaching the controls, %).
+    seat_acceleration : ndarray or None
+        Lateral seat acceleration (m/s^2) for an :class:`rpcsym.loop.Loop`, else ``None``.
+    gain, delay, step : float
+        ``G`` (-), ``tau`` (s), time step ``h`` (s).
+    """
+
+    t: np.ndarray
+    x: np.ndarray = field(repr=False)
+    y: np.ndarray = field(repr=False)
+    u: np.ndarray = field(repr=False)
+    seat_acceleration: np.ndarray | None = field(repr=False)
+    gain: float
+    delay: float
+    step: float
+
+    @property
+    def stick(self) -> np.ndarray:
+        """The pilot's lateral stick deflection ``delta_Y = -y`` (%)."""
+        return -self.y
+
+    def growth_rate(self, t_start: float | None = None) -> float:
+        """Exponential growth rate (1/s) of the oscillation envelope after ``t_start`` (default half-way).
+
+        A least-squares line through ``ln`` of the local maxima of ``||x(t)||``-normalised ``|y|``; positive:
+        growing. Compare with the real part of the rightmost root.
+        """
+        t0 = 0.5 * self.t[-1] if t_start is None else float(t_start)
+        sel = self.t >= t0
+        a = np.abs(self.y[sel])
+        tt = self.t[sel]
+        if a.size < 5:
+            raise ValueError("t_start: too few samples after t_start to fit a growth rate")
+        pk = np.nonzero((a[1:-1] >= a[:-2]) & (a[1:-1] > a[2:]))[0] + 1
+        if pk.size < 3:
+            keep = a > 0
+            return float(np.polyfit(tt[keep], np.log(a[keep]), 1)[0])
+        # refine each peak by a parabola through its neighbours (in log)
+        la = np.log(np.maximum(a, np.finfo(float).tiny))
+        l0, l1, l2 = la[pk - 1], la[pk], la[pk + 1]
+        den = l0 - 2 * l1 + l2
+        off = np.where(den != 0, 0.5 * (l0 - l2) / den, 0.0)
+        h = tt[1] - tt[0]
+        tp = tt[pk] + off * h
+        lp = l1 - 0.25 * (l0 - l2) * off
+        return float(np.polyfit(tp, lp, 1)[0])
+
+    def plot(self, fig=None, unit: str = "s"):
+        """Seat acceleration (or loop output) and stick over time.
+
+        Parameters
+        ----------
+        fig : Figure, optional
+        unit : {"s", "ms"}
+            Unit of the time axis.
+
+        Returns
+        -------
+        Figure
+        """
+        from .figures import _pyplot
+
+        plt = _pyplot()
+        if unit not in ("s", "ms"):
+            raise ValueError(f"unit: {unit!r} is not one of 's', 'ms'")
+        k = 1e3 if unit == "ms" else 1.0
+        if fig is None:
+            fig = plt.figure(figsize=(8, 5.5))
+        ax1, ax2 = fig.subplots(2, 1, sharex=True)
+        if self.seat_acceleration is not None:
+            ax1.plot(k * self.t, self.seat_acceleration, color="black", linewidth=1.4, label="seat acceleration a_Y")
+            ax1.set_ylabel("lateral seat acceleration (m/s^2)")
+        else:
+            ax1.plot(k * self.t, self.y, color="black", linewidth=1.4, label="loop output y")
+            ax1.set_ylabel("loop output y (-)")
+        ax1.legend(loc="upper left", fontsize=8)
+        ax1.grid(True, alpha=0.3)
+        ax2.plot(k * self.t, self.stick, color="black", linewidth=1.4, label="pilot stick delta_Y = -y")
+        ax2.plot(k * self.t, self.u, color="tab:blue", linewidth=1.0, linestyle="--",
+                 label="stick at the controls u = G_Y delta_Y(t - tau_Y) + pulse")
+        ax2.set_ylabel("lateral stick (%)")
+        ax2.set_xlabel(f"time ({unit})")
+        ax2.legend(loc="upper left", fontsize=8)
+        ax2.grid(True, alpha=0.3)
+        try:
+            rate = self.growth_rate()
+            trend = "growing" if rate > 0 else "decaying"
+            extra = f", envelope {trend} at {rate:+.3g} 1/s"
+        except ValueError:
+            extra = ""
+        fig.suptitle(f"Delayed closed loop: G_Y = {self.gain:g}, tau_Y = {1e3 * self.delay:g} ms{extra}",
+                     fontsize=10)
+        return fig
+
+
+def _foh(A: np.ndarray, B: np.ndarray, h: float):
+    n = A.shape[0]
+    M = np.zeros((n + 2, n + 2))
+    M[:n, :n] = A * h
+    M[:n, n] = B * h
+    M[n, n + 1] = 1.0
+    E = scipy.linalg.expm(M)
+    return E[:n, :n], E[:n, n], E[:n, n + 1]
+
+
+def simulate(system, gain: float, delay: float, t_end: float, step: float | None = None, x0=None,
+             pulse: tuple[float, float] | None = (1.0, 0.05)) -> SimulationResult:
+    """Simulate the delayed closed loop from an initial disturbance.
+
+    Parameters
+    ----------
+    system : loop-like or (A, B, C)
+        The open loop ``H_nom``; its full ``state_space()`` is simulated (fixed modes included).
+    gain : float
+        ``G_Y >= 0`` (-).
+    delay : float
+        ``tau_Y >= 0`` (s).
+    t_end : float
+        Duration (s), > 0.
+    step : float, optional
+        Largest time step (s), > 0; the step used is ``tau / ceil(tau / step)``. Default: 1/40 of the
+        period of the fastest open-loop pole, at most 5 ms.
+    x0 : array_like, optional
+        Initial state (default zero).
+    pulse : (amplitude, duration) or None
+        Rectangular disturbance on the loop input (stick, % for an rpcsym loop) of the given amplitude
+        and duration (s) starting at t = 0; ``None`` for none.
+
+    Returns
+    -------
+    SimulationResult
+
+    Raises
+    ------
+    ValueError
+        Negative or non-finite gain or delay, ``t_end <= 0``, ``step <= 0``, a wrong ``x0`` shape, no
+        disturbance at all, or more than 5 million steps.
+    """
+    sys_ = delay_system(system)
+    gain, delay = check_gain_delay(gain, delay)
+    try:
+        t_end = float(t_end)
+    except (TypeError, ValueError):
+        raise ValueError(f"t_end: value {t_end!r} is not a number") from None
+    if not math.isfinite(t_end) or t_end <= 0:
+        raise ValueError(f"t_end: value {t_end!r} outside the allowed range (0, inf) (s)")
+    A, B, C = sys_.A, sys_.B[:, 0], sys_.C[0]
+    n = A.shape[0]
+    if step is None:
+        wmax = float(np.max(np.abs(sys_.open_loop_poles), initial=1.0))
+        step = min(5e-3, 2 * np.pi / max(wmax, 1e-9) / 40.0)
+    else:
+        try:
+            step = float(step)
+        except (TypeError, ValueError):
+            raise ValueError(f"step: value {step!r} is not a number") from None
+        if not math.isfinite(step) or step <= 0:
+            raise ValueError(f"step: value {step!r} outside the allowed range (0, inf) (s)")
+    if delay > 0:
+        m = max(1, math.ceil(delay / step - 1e-9))
+        h = delay / m
+    else:
+        m, h = 0, step
+    K = int(math.ceil(t_end / h - 1e-9))
+    if K > 5_000_000:
+        raise ValueError(f"step: {K} steps of {h:g} s for t_end = {t_end:g} s; the allowed maximum is 5000000")
+    x_init = np.zeros(n) if x0 is None else np.asarray(x0, dtype=float).reshape(-1)
+    if x_init.shape != (n,):
+        raise ValueError(f"x0: must have {n} entries (the loop's states), got {x_init.size}")
+    t = h * np.arange(K + 1)
+    w = np.zeros(K + 1)
+    if pulse is not None:
+        amp, dur = (float(v) for v in pulse)
+        if not (math.isfinite(amp) and math.isfinite(dur)) or dur < 0:
+            raise ValueError("pulse: (amplitude, duration) must be finite with duration >= 0 (s)")
+        w[t < dur - 1e-12 * h] = amp
+    if not np.any(x_init) and not np.any(w):
+        raise ValueError("x0, pulse: no disturbance (zero initial state and no pulse): the loop stays at rest")
+
+    X = np.zeros((K + 1, n))
+    U = np.zeros(K + 1)
+    X[0] = x_init
+    if m == 0:
+        Phi, G0, G1 = _foh(A - gain * np.outer(B, C), B, h)
+        for k in range(K):
+            X[k + 1] = Phi @ X[k] + G0 * w[k] + G1 * (w[k + 1] - w[k])
+        U = -gain * (X @ C) + w
+    else:
+        Phi, G0, G1 = _foh(A, B, h)
+        Y = np.zeros(K + 1)
+        Y[0] = C @ X[0]
+        U[0] = w[0]  # history zero: y(t - tau) = 0 for t < tau
+        for k in range(K):
+            j = k + 1 - m
+            U[k + 1] = (-gain * Y[j] if j >= 0 else 0.0) + w[k + 1]
+            X[k + 1] = Phi @ X[k] + G0 * U[k] + G1 * (U[k + 1] - U[k])
+            Y[k + 1] = C @ X[k + 1]
+    y = X @ C
+    seat = None
+    loop = system if hasattr(system, "state_space") else getattr(system, "loop", None)
+    if loop is not None:
+        out = _seat_output(loop, A)
+        if out is not None:
+            c, d = out
+            seat = X @ c + d * U
+    return SimulationResult(t=t, x=X, y=y, u=U, seat_acceleration=seat, gain=gain, delay=delay, step=h)
