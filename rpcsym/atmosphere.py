@@ -37,7 +37,7 @@ _H_MAX = 11000.0       #: top of the troposphere, m
 
 #: The density cases of the Lock-number study: label -> (altitude in m, temperature offset in K).
 DENSITY_CASES: dict[str, tuple[float, float]] = {
-    "ISA -40 C (sea level, T = ISA - 40 K)": (0.0, -40.0),
+    "ISA -40 C (sea level, ISA - 40 K)": (0.0, -40.0),
     "15000 ft ISA": (15000.0 * FT, 0.0),
 }
 

@@ -15,7 +15,7 @@ import numpy as np
 if TYPE_CHECKING:  # pragma: no cover
     from .studies import StudyResult
 
-__all__ = ["use_agg", "study_figure", "trim_figure", "modes_figure", "save", "case_styles", "SIMULATOR_POINT"]
+__all__ = ["use_agg", "study_figure", "summary_figure", "trim_figure", "modes_figure", "save", "case_styles", "SIMULATOR_POINT"]
 
 #: The flight-simulator PAO (MODEL.md section 4): gain 2.5 x nominal at 100 ms added + about 40 ms latency.
 SIMULATOR_POINT = (0.14, 2.5)
@@ -91,7 +91,8 @@ def study_figure(result: "StudyResult", fig=None, max_delay_s: float = 0.6, show
                             label="nominal: map branches k" if k == 0 else None)
     for r, st in zip(result.results, styles):
         g = np.where(np.isfinite(r.critical_gain), r.critical_gain, np.nan)
-        ax_map.plot(r.delays_s, g, label=r.label, **st)
+        label = r.label if r.open_loop_stable else f"{r.label} (open loop unstable)"
+        ax_map.plot(r.delays_s, g, label=label, **st)
         if math.isfinite(r.min_gain):
             ax_map.plot([r.min_delay_s], [r.min_gain], marker="o", markersize=6 if st is styles[0] else 5,
                         color=st["color"], zorder=6, linestyle="none")
@@ -107,7 +108,10 @@ def study_figure(result: "StudyResult", fig=None, max_delay_s: float = 0.6, show
     ax_map.set_ylim(min(g_lo, 0.8), max(g_hi, 3.0))
     ax_map.set_xlabel(r"time delay $\tau_Y$ (s)")
     ax_map.set_ylabel(r"gain $G_Y$ (-, multiple of the nominal gearing)")
-    ax_map.set_title("stability map: unstable above the boundary", fontsize=10)
+    title = "stability map: unstable above the boundary"
+    if not all(r.open_loop_stable for r in result.results):
+        title = "stability map (roots cross the imaginary axis on the curves)"
+    ax_map.set_title(title, fontsize=10)
     ax_map.grid(True, which="both", alpha=0.3)
 
     # --- Bode ----------------------------------------------------------------------------------------------
@@ -129,6 +133,51 @@ def study_figure(result: "StudyResult", fig=None, max_delay_s: float = 0.6, show
                bbox_to_anchor=(0.5, 0.0))
     fig.suptitle(f"Study {result.study.section}: {result.study.title} (pilot 1 unless stated; hover, SLS)",
                  fontsize=12)
+    return fig
+
+
+def summary_figure(results: Sequence["StudyResult"], fig=None):
+    """Overview of all studies: per case, the minimum critical gain and its delay relative to the study's nominal.
+
+    Left: ``G_min / G_min,nominal`` (log axis; right of 1 = more stable). Right: change of the delay of the
+    minimum (ms). One row per perturbed case, grouped by study (A4 portrait).
+    """
+    plt = _pyplot()
+    labels, ratios, dtau, groups = [], [], [], []
+    for res in results:
+        for row in res.summary()[1:]:
+            text = row["label"] if len(row["label"]) <= 40 else row["label"][:38] + "..."
+            labels.append(f"{res.study.section} {text}")
+            ratios.append(row["gain_ratio"])
+            dtau.append(1e3 * row["delay_change_s"])
+            groups.append(res.study.section)
+    n = len(labels)
+    if fig is None:
+        fig = plt.figure(figsize=(8.3, max(4.0, 1.9 + 0.22 * n)))
+    else:
+        fig.clear()
+    ax1, ax2 = fig.subplots(1, 2, sharey=True, gridspec_kw={"wspace": 0.12, "left": 0.40, "right": 0.97,
+                                                             "top": 1 - 0.7 / fig.get_figheight(),
+                                                             "bottom": 1.0 / fig.get_figheight()})
+    y = np.arange(n)[::-1]
+    r = np.array(ratios, float)
+    colors = ["tab:green" if v > 1.005 else ("tab:red" if v < 0.995 else "0.6") for v in r]
+    ax1.barh(y, r - 1.0, left=1.0, color=colors, height=0.7)
+    ax1.axvline(1.0, color="black", linewidth=1.2)
+    ax1.set_xscale("log")
+    ax1.set_xlabel("min critical gain / nominal (-)\n> 1: more stable")
+    ax2.barh(y, dtau, color="tab:blue", height=0.7)
+    ax2.axvline(0.0, color="black", linewidth=1.2)
+    ax2.set_xlabel("delay of the minimum\nminus nominal (ms)")
+    ax1.set_yticks(y, labels, fontsize=7)
+    for i in range(1, n):
+        if groups[i] != groups[i - 1]:
+            for ax in (ax1, ax2):
+                ax.axhline(y[i] + 0.5, color="0.8", linewidth=0.6)
+    for ax in (ax1, ax2):
+        ax.grid(True, axis="x", which="both", alpha=0.3)
+        ax.set_ylim(-0.6, n - 0.4)
+    fig.suptitle("Sensitivity of the stability-boundary minimum (pilot 1, hover, SLS)", fontsize=11)
     return fig
 
 

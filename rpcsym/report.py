@@ -38,23 +38,26 @@ class ReportOptions:
     ----------
     n_freq : int
         Frequency points (log-spaced over 0.1-20 Hz) of each stability map and Bode plot.
-    delays_s : ndarray
-        Delays of the critical-gain curves.
+    n_delays : int
+        Delays of the critical-gain curves (uniform over 0-0.6 s).
     dpi : int
         Resolution of the PNG figures.
     studies : tuple of str or None
         Study names to run (default all).
+    pdf : bool
+        Also write every figure as PDF (vector, for print).
     """
 
     n_freq: int = 2000
-    n_delays: int = 121
+    n_delays: int = 601
     dpi: int = 150
     studies: tuple[str, ...] | None = None
+    pdf: bool = False
 
     @classmethod
-    def quick(cls, studies: Sequence[str] | None = None) -> "ReportOptions":
+    def quick(cls, studies: Sequence[str] | None = None, pdf: bool = False) -> "ReportOptions":
         """Coarse grids for tests and previews."""
-        return cls(n_freq=300, n_delays=31, dpi=60, studies=tuple(studies) if studies else None)
+        return cls(n_freq=300, n_delays=31, dpi=60, studies=tuple(studies) if studies else None, pdf=pdf)
 
     @property
     def delays_s(self) -> np.ndarray:
@@ -136,7 +139,12 @@ def modes_comparison(params: Params | None = None) -> dict:
                    else None,
                    "d_real": lam.real - ref.real}
             rows.append(row)
+        names = set(reference.table(residualize))
+        extra = [{"name": m.name, "real": m.eigenvalue.real, "imag": abs(m.eigenvalue.imag),
+                  "freq_hz": _freq_damp(complex(m.eigenvalue))[0], "damping": _freq_damp(complex(m.eigenvalue))[1]}
+                 for m in ms if m.name not in names]
         out[key] = rows
+        out[key + "_other"] = extra
         out[key + "_eigenvalues"] = [complex(v) for v in Rotorcraft(params, residualize=residualize).eigenvalues()]
     return out
 
@@ -171,6 +179,11 @@ def modes_markdown(cmp: dict) -> str:
                          f"{_fmt(p['freq_hz'], '.3f')} | {_fmt(p['damping'], '.2f', 100)} | "
                          f"{_fmt(r['d_freq_hz'], '+.3f')} | {_fmt(r['d_damping_points'], '+.2f')} |")
         lines.append("")
+        other = cmp.get(key + "_other") or []
+        if other:
+            lines.append("Other roots of our model (not in the paper's table): " + "; ".join(
+                f"{m['name']} {_fmt_lam(m['real'], m['imag'])}" for m in other) + ".")
+            lines.append("")
     return "\n".join(lines)
 
 
@@ -247,8 +260,14 @@ def write_report(out: str | Path = "report", params: Params | None = None, optio
         Unwritable output folder or an unknown study name.
     """
     from . import studies as st
-    from .figures import save, trim_figure
+    from .figures import save as _save
+    from .figures import summary_figure, trim_figure
     from .trim import trim, trim_sweep
+
+    def save(fig, path, dpi):
+        if options.pdf:
+            fig.savefig(Path(path).with_suffix(".pdf"))
+        _save(fig, path, dpi=dpi)
 
     t_start = time.perf_counter()
     options = options or ReportOptions()
@@ -267,6 +286,7 @@ def write_report(out: str | Path = "report", params: Params | None = None, optio
                                 "delay tau_Y) and how it moves against the study's nominal case: a larger "
                                 "minimum gain means more stable.", ""]
     total = 3 + len(study_list) + 1
+    all_results = []
     with _progress(total, not progress) as bar:
         # modes
         bar.set_postfix_str("modes")
@@ -317,10 +337,14 @@ def write_report(out: str | Path = "report", params: Params | None = None, optio
                          f"[json]({study.name}.json), {csv_links} | {nom.min_gain:.3g} | "
                          f"{1e3 * nom.min_delay_s:.0f} |")
             summary_lines += ["## " + res.summary_table(), ""]
+            all_results.append(res)
             bar.update()
 
+        bar.set_postfix_str("summary")
+        save(summary_figure(all_results), out / "summary.png", dpi=options.dpi)
+        summary_lines[4:4] = ["![overview](summary.png)", ""]
         (out / "summary.md").write_text("\n".join(summary_lines) + "\n", encoding="utf-8")
-        index += ["", f"[Sensitivity summary (all studies)](summary.md)", ""]
+        index += ["", "[Sensitivity summary (all studies)](summary.md): ![overview](summary.png)", ""]
         index += ["## Figures", ""] + [f"### {s.section} {s.title}\n\n![{s.name}](study_{s.name}.png)\n"
                                        for s in study_list]
         elapsed = time.perf_counter() - t_start

@@ -54,10 +54,11 @@ from . import atmosphere
 from .params import Params, bo105
 
 __all__ = ["Case", "Study", "STUDIES", "study_names", "get_study", "CaseResult", "StudyResult", "run_study",
+           "run_case", "study_grid",
            "DELAYS_S", "DEFAULT_F_MIN_HZ", "DEFAULT_F_MAX_HZ", "DEFAULT_N_FREQ"]
 
-#: Delays at which the critical gain curve is tabulated (s).
-DELAYS_S: np.ndarray = np.linspace(0.0, 0.6, 121)
+#: Delays at which the critical gain curve is tabulated (s): 0-0.6 s in 1 ms steps (the dips of a sharp resonance are a few ms wide).
+DELAYS_S: np.ndarray = np.linspace(0.0, 0.6, 601)
 DEFAULT_F_MIN_HZ = 0.1
 DEFAULT_F_MAX_HZ = 20.0
 #: Frequency points of the stability map and the Bode plot in the report.
@@ -144,7 +145,7 @@ def _density_cases() -> tuple[Case, ...]:
     out = []
     for label, (h, dt) in atmosphere.DENSITY_CASES.items():
         r = atmosphere.density_ratio(h, dt)
-        out.append(Case(f"{label}: rho/rho0 = {r:.3f}", scale={"lock_number": r}))
+        out.append(Case(f"{label}, rho/rho0 {r:.3f}", scale={"lock_number": r}))
     return tuple(out)
 
 
@@ -230,8 +231,14 @@ class CaseResult:
         The critical gain ``G_crit(tau)`` over :data:`DELAYS_S` (``inf`` where no branch crosses).
     critical_freq_hz : ndarray
         Frequency of the marginal oscillation at each delay (Hz).
+    open_loop_stable : bool
+        Whether ``H_nom`` has no right half-plane pole. If it has, the map still marks where a closed-loop
+        root crosses the imaginary axis, but "below the boundary" is no longer "stable".
     min_gain, min_delay_s, min_freq_hz : float
-        The lowest point of the stability boundary.
+        The lowest point of the stability boundary ``G_crit(tau)`` over the delay window (default 0-0.6 s),
+        refined between the tabulated delays.
+    global_min : (gain, delay_s, freq_hz)
+        The lowest point of the whole map at any delay (``StabilityMap.min_gain``; ``gain <= min_gain``).
     f_hz, h_nom : ndarray
         Bode data: frequency (Hz) and the complex ``H_nom(j 2 pi f)`` (rad/rad).
     """
@@ -247,6 +254,8 @@ class CaseResult:
     f_hz: np.ndarray
     h_nom: np.ndarray
     critical_freq_hz: np.ndarray | None = None
+    open_loop_stable: bool = True
+    global_min: tuple[float, float, float] | None = None
     stability_map: Any = None
 
     @property
@@ -263,8 +272,11 @@ class CaseResult:
 
     def to_dict(self, curves: bool = True) -> dict[str, Any]:
         d: dict[str, Any] = {"label": self.label, "case": self.case.to_dict(),
+                             "open_loop_stable": self.open_loop_stable,
                              "min_gain": _num(self.min_gain), "min_delay_s": _num(self.min_delay_s),
-                             "min_freq_hz": _num(self.min_freq_hz)}
+                             "min_freq_hz": _num(self.min_freq_hz),
+                             "global_min": ({"gain": _num(self.global_min[0]), "delay_s": _num(self.global_min[1]),
+                                             "freq_hz": _num(self.global_min[2])} if self.global_min else None)}
         if curves:
             d["critical_gain"] = {"delay_s": self.delays_s.tolist(),
                                   "gain": [_num(g) for g in self.critical_gain]}
@@ -359,17 +371,10 @@ class StudyResult:
         p = folder / f"{self.name}_bode.csv"
         with p.open("w", newline="") as fh:
             w = csv.writer(fh)
-            head = ["f_hz"]
+            w.writerow(["case", "f_hz", "magnitude_db", "phase_deg"])
             for r in self.results:
-                head += [r.label + " |H_nom| dB", r.label + " phase deg"]
-            w.writerow(head)
-            mags = [r.magnitude_db for r in self.results]
-            phs = [r.phase_deg for r in self.results]
-            for i, f in enumerate(self.nominal.f_hz):
-                row = [f"{f:.8g}"]
-                for m, ph in zip(mags, phs):
-                    row += [f"{m[i]:.8g}", f"{ph[i]:.8g}"]
-                w.writerow(row)
+                for f, m, ph in zip(r.f_hz, r.magnitude_db, r.phase_deg):
+                    w.writerow([r.label, f"{f:.10g}", f"{m:.8g}", f"{ph:.8g}"])
         paths.append(p)
         p = folder / f"{self.name}_branches.csv"
         with p.open("w", newline="") as fh:
@@ -390,6 +395,96 @@ class StudyResult:
         return study_figure(self, fig=fig, max_delay_s=max_delay_s)
 
 
+def _loop_features(lp) -> tuple[np.ndarray, np.ndarray]:
+    """Poles and (finite) zeros of ``H_nom`` in rad/s, from the loop's state space (Rosenbrock pencil)."""
+    import scipy.linalg
+
+    A, B, C, D = (np.asarray(m, float) for m in lp.state_space())
+    poles = np.linalg.eigvals(A)
+    k = A.shape[0]
+    M = np.block([[A, B], [C, D]])
+    E = np.zeros((k + 1, k + 1))
+    E[:k, :k] = np.eye(k)
+    with np.errstate(all="ignore"):
+        zeros = scipy.linalg.eigvals(M, E)
+    zeros = zeros[np.isfinite(zeros)]
+    return poles, zeros
+
+
+def _open_loop_stable(poles: np.ndarray) -> bool:
+    """No pole of the open loop in the right half-plane (the attitude integrators at 0 are allowed)."""
+    scale = max(1.0, float(np.max(np.abs(poles)))) if poles.size else 1.0
+    return bool(np.all(poles.real <= 1e-9 * scale))
+
+
+#: Points per lightly damped pole or zero: the phase of its factor moves by about pi / _PER_FEATURE per step.
+_PER_FEATURE = 48
+
+
+def study_grid(lp, f_min_hz: float = DEFAULT_F_MIN_HZ, f_max_hz: float = DEFAULT_F_MAX_HZ,
+               n: int = DEFAULT_N_FREQ) -> tuple[np.ndarray, np.ndarray]:
+    """Frequency grid (Hz) for a loop: ``n`` log-spaced points refined around its poles and zeros.
+
+    A pole or zero ``sigma + j w0`` turns the phase of ``H_nom`` by up to pi within a few ``|sigma|`` of
+    ``w0``; a lightly damped one (the lag progressive mode has well under 1 % damping) is not resolved by a
+    plain log grid. Around each feature with ``w0`` in the range, ``_PER_FEATURE`` points
+    ``w0 + |sigma| tan(theta)`` with ``theta`` uniform in (-pi/2, pi/2) give equal phase steps of its factor.
+
+    Returns
+    -------
+    f_hz : ndarray
+        Sorted unique frequencies in ``[f_min_hz, f_max_hz]``.
+    poles : ndarray
+        The open-loop poles (rad/s).
+    """
+    from .freqresp import frequency_grid
+
+    base = frequency_grid(f_min_hz, f_max_hz, n)
+    poles, zeros = _loop_features(lp)
+    w_lo, w_hi = 2 * np.pi * f_min_hz, 2 * np.pi * f_max_hz
+    theta = np.linspace(-0.5 * np.pi, 0.5 * np.pi, _PER_FEATURE + 2)[1:-1]
+    parts = [base]
+    for z in np.concatenate([poles, zeros]):
+        w0, width = abs(z.imag), abs(z.real)
+        if not (w_lo <= w0 <= w_hi):
+            continue
+        width = max(width, 1e-9 * w0)
+        # only features sharper than the base grid need refinement
+        if width > 2.0 * w0 * np.log(f_max_hz / f_min_hz) / max(n - 1, 1):
+            continue
+        w = w0 + width * np.tan(theta)
+        parts.append(w[(w > w_lo) & (w < w_hi)] / (2 * np.pi))
+    f = np.unique(np.concatenate(parts))
+    keep = np.concatenate(([True], np.diff(f) > 1e-12 * f[1:]))
+    return f[keep], poles
+
+
+def _window_minimum(smap, delays: np.ndarray, gcrit: np.ndarray, fcrit: np.ndarray) -> tuple[float, float, float]:
+    """The lowest point of ``G_crit(tau)`` over the delay window, refined between grid delays."""
+    from scipy.optimize import minimize_scalar
+
+    finite = np.isfinite(gcrit)
+    if not np.any(finite):
+        return math.inf, math.nan, math.nan
+    i = int(np.nanargmin(np.where(finite, gcrit, np.nan)))
+    best = (float(gcrit[i]), float(delays[i]), float(fcrit[i]))
+    if delays.size < 3:
+        return best
+    lo, hi = float(delays[max(i - 1, 0)]), float(delays[min(i + 1, delays.size - 1)])
+    if hi <= lo:
+        return best
+
+    def g(t: float) -> float:
+        v = float(smap.critical_gain(t).gain)
+        return v if math.isfinite(v) else 1e300
+
+    res = minimize_scalar(g, bounds=(lo, hi), method="bounded", options={"xatol": 1e-7})
+    if res.success and res.fun < best[0]:
+        c = smap.critical_gain(float(res.x))
+        best = (float(c.gain), float(res.x), float(c.freq_hz))
+    return best
+
+
 def run_case(case: Case, base: Params, f_min_hz: float = DEFAULT_F_MIN_HZ, f_max_hz: float = DEFAULT_F_MAX_HZ,
              n: int = DEFAULT_N_FREQ, delays_s: Sequence[float] | None = None,
              residualize: bool = True) -> CaseResult:
@@ -397,23 +492,26 @@ def run_case(case: Case, base: Params, f_min_hz: float = DEFAULT_F_MIN_HZ, f_max
     from .loop import loop as make_loop
     from .pilot import pilot as make_pilot
     from .rotorcraft import Rotorcraft
-    from .stability import stability_map
+    from .stability import StabilityMap
 
     p = case.params(base)
     vehicle = Rotorcraft(p, residualize=residualize)
     lp = make_loop(vehicle, make_pilot(case.pilot), **case.loop_settings(p))
     delays = DELAYS_S if delays_s is None else np.asarray(delays_s, float)
     tau_max = float(np.max(delays)) if delays.size and np.max(delays) > 0 else 0.6
-    smap = stability_map(lp, f_min_hz=f_min_hz, f_max_hz=f_max_hz, n=n, tau_max_s=tau_max)
+    grid, poles = study_grid(lp, f_min_hz, f_max_hz, n)
+    smap = StabilityMap(lp, grid, tau_max_s=tau_max)
     crit = smap.critical_gain(delays)
-    gmin, tmin, fmin = (float(v) for v in smap.min_gain())
+    gcrit = np.asarray(crit.gain, float)
+    global_min = tuple(float(v) for v in smap.min_gain())
+    gmin, tmin, fmin = _window_minimum(smap, delays, gcrit, np.asarray(crit.freq_hz, float))
     f_hz = np.asarray(smap.freq_hz, float)
     h = np.asarray(smap.response, dtype=complex)
     branches = [(np.asarray(tau, float), np.asarray(g, float), f_hz) for _k, tau, g in smap.branches]
     return CaseResult(case=case, params=p, branches=branches, delays_s=delays,
-                      critical_gain=np.asarray(crit.gain, float), min_gain=gmin, min_delay_s=tmin,
+                      critical_gain=gcrit, min_gain=gmin, min_delay_s=tmin,
                       min_freq_hz=fmin, f_hz=f_hz, h_nom=h, critical_freq_hz=np.asarray(crit.freq_hz, float),
-                      stability_map=smap)
+                      open_loop_stable=_open_loop_stable(poles), global_min=global_min, stability_map=smap)
 
 
 def run_study(name: str | Study, base: Params | None = None, f_min_hz: float = DEFAULT_F_MIN_HZ,
@@ -446,5 +544,10 @@ def run_study(name: str | Study, base: Params | None = None, f_min_hz: float = D
     study = name if isinstance(name, Study) else get_study(name)
     if base is None:
         base = bo105()
-    results = [run_case(c, base, f_min_hz, f_max_hz, n, delays_s, residualize) for c in study.cases]
+    results = []
+    for c in study.cases:
+        try:
+            results.append(run_case(c, base, f_min_hz, f_max_hz, n, delays_s, residualize))
+        except ValueError as exc:
+            raise ValueError(f"study {study.name!r}, case {c.label!r}: {exc}") from None
     return StudyResult(study, results)

@@ -40,14 +40,19 @@ def test_study_runs_finite(results, name):
     assert len(res.results) == len(get_study(name).cases)
     for r in res.results:
         assert math.isfinite(r.min_gain) and r.min_gain > 0, r.label
-        assert 0.0 <= r.min_delay_s and 0.1 <= r.min_freq_hz <= 20.0, r.label
-        assert np.all(np.isfinite(r.h_nom)) and r.h_nom.shape == (N_FREQ,)
+        assert 0.1 <= r.min_freq_hz <= 20.0, r.label
+        assert np.all(np.isfinite(r.h_nom)) and r.h_nom.shape == r.f_hz.shape and r.f_hz.size >= N_FREQ
+        assert np.all(np.diff(r.f_hz) > 0) and r.f_hz[0] == pytest.approx(0.1) and r.f_hz[-1] == pytest.approx(20.0)
         # with a delay every branch family reaches the -pi crossing inside 0.1-20 Hz: finite critical gains
         later = r.delays_s >= 0.05
         assert np.all(np.isfinite(r.critical_gain[later])), r.label
         assert np.all(r.critical_gain[np.isfinite(r.critical_gain)] > 0)
         # the minimum of the map is the lower bound of the boundary
         assert np.nanmin(r.critical_gain) >= r.min_gain * (1 - 1e-9)
+        assert r.global_min[0] <= r.min_gain * (1 + 1e-9)
+        assert DELAYS[0] <= r.min_delay_s <= DELAYS[-1]
+        # the window minimum lies on the boundary
+        assert float(r.stability_map.critical_gain(r.min_delay_s).gain) == pytest.approx(r.min_gain, rel=1e-9)
         assert r.branches and all(np.any(np.isfinite(t)) for t, g, f in r.branches)
     rows = res.summary()
     assert rows[0]["gain_ratio"] == 1.0 and rows[0]["delay_change_s"] == 0.0 and rows[0]["trend"] == "same"
@@ -75,7 +80,7 @@ def test_case_wiring(results, name):
         cxy = r.params.cxy if c.cxy is None else c.cxy
         g1c = r.params.g1c if c.g1c is None else c.g1c
         g1s = r.params.g1s if c.g1s is None else c.g1s
-        for i in (0, N_FREQ // 2, N_FREQ - 1):
+        for i in (0, r.f_hz.size // 2, r.f_hz.size - 1):
             ref = _h_nom_dense(r.params, c.pilot, cxy, g1c, g1s, r.f_hz[i])
             assert abs(r.h_nom[i] - ref) <= 1e-9 * abs(ref), (r.label, i)
 
@@ -127,7 +132,7 @@ def test_export(results, tmp_path):
     doc = json.loads(res.to_json(tmp_path / "x.json"))
     assert json.loads((tmp_path / "x.json").read_text()) == doc
     assert doc["study"]["name"] == "lag_damper" and len(doc["cases"]) == 3
-    assert len(doc["cases"][0]["bode"]["f_hz"]) == N_FREQ
+    assert len(doc["cases"][0]["bode"]["f_hz"]) == res.nominal.f_hz.size
     assert len(doc["cases"][1]["critical_gain"]["gain"]) == DELAYS.size
     paths = res.write_csv(tmp_path)
     assert {p.name for p in paths} == {"lag_damper_critical_gain.csv", "lag_damper_bode.csv",
@@ -135,8 +140,10 @@ def test_export(results, tmp_path):
     rows = list(csv.reader((tmp_path / "lag_damper_critical_gain.csv").open()))
     assert len(rows) == 1 + DELAYS.size and len(rows[0]) == 1 + 3
     rows = list(csv.reader((tmp_path / "lag_damper_bode.csv").open()))
-    assert len(rows) == 1 + N_FREQ and len(rows[0]) == 1 + 2 * 3
-    mag = np.array([float(r[1]) for r in rows[1:]])
+    assert rows[0] == ["case", "f_hz", "magnitude_db", "phase_deg"]
+    assert len(rows) == 1 + sum(r.f_hz.size for r in res.results)
+    nom = [r for r in rows[1:] if r[0] == res.nominal.label]
+    mag = np.array([float(r[2]) for r in nom])
     assert np.allclose(mag, 20 * np.log10(np.abs(res.nominal.h_nom)), rtol=1e-7)
     assert "| case |" in res.summary_table()
 
@@ -186,3 +193,30 @@ def test_cli_study_writes(capsys, tmp_path):
     assert [r["label"] for r in out["lag_damper"]] == [c.label for c in get_study("lag_damper").cases]
     for name in ("study_lag_damper.png", "lag_damper.json", "lag_damper_bode.csv"):
         assert (tmp_path / name).stat().st_size > 0
+
+
+class _Oscillator:
+    """A 2-input, 1-output vehicle stand-in: one very lightly damped mode at 12 Hz (damping 1e-5)."""
+
+    def state_space(self):
+        w0, z = 2 * np.pi * 12.0, 1e-5
+        A = np.array([[0.0, 1.0], [-w0**2, -2 * z * w0]])
+        B = np.array([[0.0, 0.0], [1.0, 0.5]])
+        C = np.array([[0.0, 1.0]])
+        return A, B, C, np.zeros((1, 2))
+
+
+def test_study_grid_resolves_sharp_resonance():
+    from rpcsym.loop import loop
+    from rpcsym.pilot import pilot
+    from rpcsym.studies import study_grid
+
+    lp = loop(_Oscillator(), pilot(1), g1c=-0.05, g1s=-0.05)
+    f, poles = study_grid(lp, 0.1, 20.0, 200)
+    assert np.all(np.diff(f) > 0) and f[0] == pytest.approx(0.1) and f[-1] == pytest.approx(20.0)
+    h = lp.response(2j * np.pi * f)
+    # the mode turns the phase by pi within ~1e-4 Hz: a plain 200-point log grid jumps over it
+    assert np.max(np.abs(np.angle(h[1:] / h[:-1]))) < 0.2
+    plain = np.geomspace(0.1, 20.0, 200)
+    hp = lp.response(2j * np.pi * plain)
+    assert np.max(np.abs(np.angle(hp[1:] / hp[:-1]))) > 1.0

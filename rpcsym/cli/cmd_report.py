@@ -11,12 +11,13 @@ HELP = "write the full analysis (modes vs Tables 2/3, trim, all studies, index.m
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
-    """``[--out DIR] [--quick] [--study NAME ...] [--no-progress] [--set ...] [--params FILE.toml]``."""
+    """``[--out DIR] [--quick] [--pdf] [--study NAME ...] [--no-progress] [--set ...] [--params FILE.toml]``."""
     parser.add_argument("--out", default="report", metavar="DIR", help="output folder (default: report)")
     parser.add_argument("--quick", action="store_true",
                         help="coarse grids and low-resolution figures (a preview; used by the tests)")
     parser.add_argument("--study", action="append", default=None, metavar="NAME",
                         help="run only this study (repeatable; default all)")
+    parser.add_argument("--pdf", action="store_true", help="also write every figure as PDF (vector, for print)")
     parser.add_argument("--no-progress", action="store_true", help="no progress bar on stderr")
     add_params_arguments(parser)
 
@@ -30,7 +31,7 @@ def run(args: argparse.Namespace) -> int:
     use_agg()
 
     names = tuple(st.get_study(n).name for n in args.study) if args.study else None
-    options = ReportOptions.quick(names) if args.quick else ReportOptions(studies=names)
+    options = ReportOptions.quick(names, args.pdf) if args.quick else ReportOptions(studies=names, pdf=args.pdf)
     params = params_from_args(args)
     index = write_report(args.out, params=params, options=options, progress=not args.no_progress)
     print(index)

@@ -29,10 +29,12 @@ def run(args: argparse.Namespace) -> int:
     """Print the summary of each study (table, or ``--json``: summary rows per study); write files to ``--out``."""
     from rpcsym import studies as st
 
-    if args.list or args.name is None:
+    if args.list:
         for s in st.STUDIES:
             print(f"{s.name:<18s} {s.section:<5s} {s.title}")
-        return 0 if args.list else 2
+        return 0
+    if args.name is None:
+        raise ValueError(f"give a study name or 'all'; valid: {', '.join(st.study_names())}")
     names = st.study_names() if args.name == "all" else (st.get_study(args.name).name,)
     if args.n < 20:
         raise ValueError(f"--n {args.n}: at least 20 frequency points are needed")
