@@ -231,7 +231,8 @@ def modes_figure(rows: Sequence[dict], fig=None):
     Parameters
     ----------
     rows : sequence of dict
-        Each ``{"label": str, "eigenvalues": array of complex (rad/s), "marker": str, "color": str}``.
+        Each ``{"label": str, "eigenvalues": array of complex (rad/s), "marker": str, "color": str}`` and
+        optionally ``"names"`` (one per eigenvalue) to annotate the points.
     """
     plt = _pyplot()
     if fig is None:
@@ -250,6 +251,12 @@ def modes_figure(rows: Sequence[dict], fig=None):
         kw.pop("label")
         low = lam[np.abs(lam.imag) < 30]
         ax2.plot(low.real, low.imag, **kw)
+        for name, z in zip(row.get("names") or (), np.asarray(row["eigenvalues"], complex)):
+            ax = ax2 if abs(z.imag) < 30 else ax1
+            right = z.real > -3.0  # near the imaginary axis: label to the left, inside the axes
+            ax.annotate(name.replace("_", " "), (z.real, abs(z.imag)), textcoords="offset points",
+                        xytext=(-6 if right else 4, 6), ha="right" if right else "left", fontsize=7,
+                        color=row.get("color", "black"))
     for ax in (ax1, ax2):
         ax.axvline(0.0, color="0.5", linewidth=0.8)
         ax.set_xlabel("real part (rad/s)")

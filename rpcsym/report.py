@@ -214,7 +214,8 @@ def _modes_figure(cmp: dict):
         {"label": "paper Table 2 (rigid)", "marker": "x", "color": "tab:blue", "markersize": 9,
          "eigenvalues": [complex(m.real, m.imag) for m in reference.TABLE2]},
         {"label": "paper Table 3 (residualised)", "marker": "+", "color": "tab:red", "markersize": 11,
-         "eigenvalues": [complex(m.real, m.imag) for m in reference.TABLE3]},
+         "eigenvalues": [complex(m.real, m.imag) for m in reference.TABLE3],
+         "names": [m.name for m in reference.TABLE3]},
     ]
     return modes_figure(rows)
 
