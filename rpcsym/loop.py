@@ -117,6 +117,19 @@ class Loop:
             H = H * np.exp(-1j * w * tau)
         return H
 
+    def poles(self) -> np.ndarray:
+        """Eigenvalues of :meth:`state_space` (rad/s): the vehicle's and the pilot's open-loop poles."""
+        return np.linalg.eigvals(self.state_space()[0])
+
+    def unstable_poles(self, tol: float = 1e-9) -> np.ndarray:
+        """Open-loop poles with real part > ``tol * max(1, max |pole|)`` (rad/s).
+
+        The map's "stable below G_crit" holds only when there are none (MODEL.md section 4 assumes a stable
+        open loop).
+        """
+        p = self.poles()
+        return p[p.real > tol * max(1.0, float(np.abs(p).max(initial=0.0)))]
+
     def state_space(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
         """The series connection vehicle -> pilot as one SISO state space with ``H_nom = C (sI-A)^-1 B + D``.
 

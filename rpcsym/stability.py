@@ -93,15 +93,21 @@ class StabilityMap:
         Largest delay of the branches listed in :attr:`branches` and drawn by :meth:`plot` (s).
     """
 
-    def __init__(self, loop, freq_hz: np.ndarray, tau_max_s: float = 1.0):
+    #: Largest change of ``log H_nom`` (magnitude and phase, in nepers/rad) between neighbouring grid points
+    #: before the grid is refined there.
+    MAX_STEP = 0.5
+    #: Refinement rounds (each halves the offending intervals in log frequency).
+    MAX_ROUNDS = 40
+
+    def __init__(self, loop, freq_hz: np.ndarray, tau_max_s: float = 1.0, refine: bool = True):
         self.loop = loop
-        self.freq_hz = np.asarray(freq_hz, dtype=float)
-        self.omega = _TWO_PI * self.freq_hz
         self.tau_max_s = _positive_finite("tau_max_s", tau_max_s, "s")
-        H = loop.response(1j * self.omega)
-        if np.any(H == 0) or not np.all(np.isfinite(H)):
-            raise ValueError("loop: H_nom(jw) is zero or not finite on the frequency grid (a pole or zero on "
-                             "the imaginary axis)")
+        w = _TWO_PI * np.asarray(freq_hz, dtype=float)
+        H = self._checked(loop.response(1j * w))
+        if refine:
+            w, H = self._refine_grid(w, H)
+        self.omega = w
+        self.freq_hz = w / _TWO_PI
         self.response = H
         self.gain = 1.0 / np.abs(H)
         step = np.angle(H[1:] / H[:-1])
@@ -109,7 +115,32 @@ class StabilityMap:
         big = np.abs(step).max(initial=0.0)
         if big > 0.5 * np.pi:
             warnings.warn(f"stability_map: the phase of H_nom changes by {big:.2f} rad between two grid points; "
-                          f"the branches may be wrong, use more frequencies (n)", RuntimeWarning, stacklevel=3)
+                          f"the branches may be wrong (a pole or zero on the imaginary axis?)", RuntimeWarning,
+                          stacklevel=3)
+
+    @staticmethod
+    def _checked(H: np.ndarray) -> np.ndarray:
+        if np.any(H == 0) or not np.all(np.isfinite(H)):
+            raise ValueError("loop: H_nom(jw) is zero or not finite on the frequency grid (a pole or zero on "
+                             "the imaginary axis)")
+        return H
+
+    def _refine_grid(self, w: np.ndarray, H: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Insert log-midpoints wherever ``|log(H_{i+1}/H_i)| > MAX_STEP`` (lightly damped poles or zeros)."""
+        for _ in range(self.MAX_ROUNDS):
+            r = H[1:] / H[:-1]
+            bad = np.nonzero(np.hypot(np.log(np.abs(r)), np.angle(r)) > self.MAX_STEP)[0]
+            if bad.size == 0:
+                break
+            # three points per offending interval: it shrinks by 4 per round
+            frac = np.array([0.25, 0.5, 0.75])
+            lw = np.log(w)
+            new = np.exp(lw[bad, None] + frac[None, :] * (lw[bad + 1] - lw[bad])[:, None]).reshape(-1)
+            Hn = self._checked(self.loop.response(1j * new))
+            pos = np.repeat(bad + 1, frac.size)
+            w = np.insert(w, pos, new)
+            H = np.insert(H, pos, Hn)
+        return w, H
 
     def __repr__(self) -> str:
         return (f"StabilityMap({self.loop!r}, {self.freq_hz[0]:g}-{self.freq_hz[-1]:g} Hz, "
@@ -171,21 +202,23 @@ class StabilityMap:
         c = (self.phase - np.pi) / _TWO_PI
         rows, idx, ms = [], [], []
         chunk = max(1, 2_000_000 // N)
+        wn = w / _TWO_PI
         for start in range(0, taus.size, chunk):
             t = taus[start:start + chunk]
-            g = np.floor(c[None, :] - t[:, None] * (w / _TWO_PI)[None, :])
-            lo = np.minimum(g[:, :-1], g[:, 1:])
-            cnt = np.abs(g[:, 1:] - g[:, :-1]).astype(np.int64)
-            r, i = np.nonzero(cnt)
+            g = np.subtract(c, np.multiply.outer(t, wn))
+            np.floor(g, out=g)  # g[j, i] = floor(tau_hat equation); a change marks a crossing
+            r, i = np.nonzero(g[:, 1:] != g[:, :-1])
             if r.size == 0:
                 continue
-            n_each = cnt[r, i]
+            ga, gb = g[r, i], g[r, i + 1]
+            n_each = np.abs(gb - ga).astype(np.int64)
+            lo = np.minimum(ga, gb)
             rr = np.repeat(r, n_each)
             ii = np.repeat(i, n_each)
             offset = np.arange(rr.size) - np.repeat(np.cumsum(n_each) - n_each, n_each)
             rows.append(rr + start)
             idx.append(ii)
-            ms.append(lo[r, i].repeat(n_each) + 1 + offset)
+            ms.append(np.repeat(lo, n_each) + 1 + offset)
         gain = np.full(taus.size, np.inf)
         freq = np.full(taus.size, np.nan)
         branch = np.full(taus.size, np.nan)
@@ -276,6 +309,16 @@ class StabilityMap:
         delay = float(np.mod(ph[0] - np.pi, _TWO_PI) / x)
         return MapPoint(G, delay, x / _TWO_PI)
 
+    @property
+    def open_loop_unstable(self) -> int:
+        """Number of open-loop poles in the right half-plane (0 when the loop has no ``unstable_poles``).
+
+        When it is not 0 the loop is unstable at every gain below the critical one too: ``G_crit`` is then
+        only the first crossing of the boundary.
+        """
+        fn = getattr(self.loop, "unstable_poles", None)
+        return int(np.size(fn())) if callable(fn) else 0
+
     # --- root counting (delegated) ----------------------------------------------------------
     def unstable_count(self, delay, gain):
         """Number of closed-loop roots in the right half-plane; see :func:`rpcsym.root_count.unstable_count`."""
@@ -335,8 +378,8 @@ class StabilityMap:
 
 
 def stability_map(loop, f_min_hz: float = 0.1, f_max_hz: float = 20.0, n: int = 4000,
-                  tau_max_s: float = 1.0) -> StabilityMap:
-    """The stability map of a loop on ``n`` log-spaced frequencies.
+                  tau_max_s: float = 1.0, refine: bool = True) -> StabilityMap:
+    """The stability map of a loop on ``n`` log-spaced frequencies (refined where ``H_nom`` changes fast).
 
     Parameters
     ----------
@@ -344,10 +387,14 @@ def stability_map(loop, f_min_hz: float = 0.1, f_max_hz: float = 20.0, n: int = 
     f_min_hz, f_max_hz : float
         Frequency range (Hz), ``0 < f_min_hz < f_max_hz``.
     n : int
-        Number of frequencies, >= 2; the grid must resolve the phase (a warning says when it does not).
+        Number of log-spaced frequencies, >= 2.
     tau_max_s : float
         Largest delay of the listed and drawn branches (s); :meth:`StabilityMap.critical_gain` works at
         any delay.
+    refine : bool
+        Insert frequencies where ``log H_nom`` changes by more than :attr:`StabilityMap.MAX_STEP` between
+        neighbours (lightly damped modes), so that the unwrapped phase and the peaks are resolved; the map's
+        ``freq_hz`` is then the refined grid. A warning says when the phase is still not resolved.
 
     Raises
     ------
@@ -360,4 +407,4 @@ def stability_map(loop, f_min_hz: float = 0.1, f_max_hz: float = 20.0, n: int = 
     >>> smap = rpcsym.stability_map(rpcsym.loop(rpcsym.Rotorcraft(), rpcsym.pilot(1)))
     >>> gain, delay_s, freq_hz = smap.min_gain()
     """
-    return StabilityMap(loop, frequency_grid(f_min_hz, f_max_hz, n), tau_max_s=tau_max_s)
+    return StabilityMap(loop, frequency_grid(f_min_hz, f_max_hz, n), tau_max_s=tau_max_s, refine=refine)

@@ -15,6 +15,9 @@ import scipy.linalg
 
 __all__ = ["StateSpaceResponse", "vehicle_response", "as_complex_frequencies"]
 
+#: Frequencies per block of the back-substitution (keeps the working set of a 15-state system in cache).
+_CHUNK = 16384
+
 
 def as_complex_frequencies(s, name: str = "s") -> np.ndarray:
     """``s`` as a complex array, checked to be finite.
@@ -121,17 +124,31 @@ class StateSpaceResponse:
         """
         s = as_complex_frequencies(s)
         flat = s.reshape(-1)
-        T, Bt = self._T, self._Bt
-        n, m = Bt.shape
-        X = np.empty((n, m, flat.size), dtype=complex)
+        p, m = self.shape
+        out = np.empty((p, m, flat.size), dtype=complex)
+        step = max(1, _CHUNK // m)
         with np.errstate(divide="ignore", invalid="ignore"):
-            for i in range(n - 1, -1, -1):
-                rhs = np.broadcast_to(Bt[i][:, None], (m, flat.size))
-                if i < n - 1:
-                    rhs = rhs + np.tensordot(T[i, i + 1:], X[i + 1:], axes=1)
-                X[i] = rhs / (flat - self._diag[i])
-            H = np.tensordot(self._Ct, X, axes=1) + self._D[:, :, None]
-        return H.reshape(self.shape + s.shape)
+            for start in range(0, flat.size, step):
+                out[:, :, start:start + step] = self._evaluate(flat[start:start + step])
+        return out.reshape(self.shape + s.shape)
+
+    def _evaluate(self, s: np.ndarray) -> np.ndarray:
+        """Back-substitution ``X_i = (B~_i + T[i, i+1:] X[i+1:]) / (s - T_ii)`` for a 1-D block of ``s``."""
+        T, Bt, diag = self._T, self._Bt, self._diag
+        n, m = Bt.shape
+        k = s.size
+        X = np.empty((n, m * k), dtype=complex)  # row i: state i, the inputs one after the other
+        for i in range(n - 1, -1, -1):
+            xi = X[i].reshape(m, k)
+            if i < n - 1:
+                xi[...] = (T[i, i + 1:] @ X[i + 1:]).reshape(m, k)
+                xi += Bt[i][:, None]
+            else:
+                xi[...] = Bt[i][:, None]
+            xi /= s - diag[i]
+        H = (self._Ct @ X).reshape(-1, m, k)
+        H += self._D[:, :, None]
+        return H
 
     def siso(self, s) -> np.ndarray:
         """Evaluate a single-input single-output system; the result has the shape of ``s``.

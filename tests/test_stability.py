@@ -38,23 +38,44 @@ def dense_loop_response(L, w):
     return out
 
 
+def pole_patches(L, points=6000):
+    """Dense frequency patches around every lightly damped open-loop pole."""
+    out = []
+    for p in np.linalg.eigvals(L.state_space()[0]):
+        if p.imag > 1e-6:
+            half = max(20 * abs(p.real), 0.02 * p.imag)
+            out.append(np.linspace(max(p.imag - half, 1e-3), p.imag + half, points))
+    return out
+
+
 @pytest.fixture(scope="module")
 def nyquist_grid(nominal):
-    L, smap = nominal
-    # log grid, densified near the marginal frequencies (the curve passes within 1e-3 of -1 there)
-    patches = [np.linspace(0.97 * wc, 1.03 * wc, 4000) for wc in 2 * np.pi * smap.critical_gain(DELAYS).freq_hz]
-    w = np.unique(np.concatenate([np.geomspace(1e-3, 1e4, 120_000)] + patches))
+    L, _ = nominal
+    # log grid, densified near the lightly damped poles (refined further where needed by the count)
+    w = np.unique(np.concatenate([np.geomspace(1e-3, 1e4, 60_000)] + pole_patches(L)))
     return w, dense_loop_response(L, w)
 
 
-def closed_loop_unstable_roots(L, w, H, gain, delay):
+def closed_loop_unstable_roots(L, w, H, gain, delay, response=None):
     """Z = N + P: clockwise encirclements of -1 by G exp(-jw tau) H(jw), w from -inf to inf, plus open-loop
-    right-half-plane poles (from the eigenvalues of the loop's state space)."""
-    F = 1.0 + gain * np.exp(-1j * w * delay) * H
+    right-half-plane poles (from the eigenvalues of the loop's state space).
+
+    The grid is refined (dense solves at inserted log-midpoints) until the argument of 1 + L changes by less
+    than 0.5 rad between neighbours.
+    """
+    response = response or (lambda x: dense_loop_response(L, x))
+    for _ in range(40):
+        F = 1.0 + gain * np.exp(-1j * w * delay) * H
+        dphi = np.angle(F[1:] / F[:-1])
+        bad = np.nonzero(np.abs(dphi) > 0.5)[0]
+        if bad.size == 0:
+            break
+        new = np.sqrt(w[bad] * w[bad + 1])
+        w = np.insert(w, bad + 1, new)
+        H = np.insert(H, bad + 1, response(new))
+    assert np.abs(dphi).max() < 0.5, "grid too coarse for the winding number"
     assert abs(F[-1] - 1) < 1e-3, "grid does not reach |L| << 1"
     assert abs(F[0].imag) < 1e-3 * abs(F[0]), "grid does not start near w = 0"
-    dphi = np.angle(F[1:] / F[:-1])
-    assert np.abs(dphi).max() < 1.0, "grid too coarse for the winding number"
     # change of arg F from w = 0 (F real) to w = inf (F = 1); the mirror image w < 0 adds the same
     delta = np.sum(dphi) - np.angle(F[-1]) + np.angle(F[0] * np.sign(F[0].real))
     ccw = 2 * delta / (2 * np.pi)
@@ -75,8 +96,9 @@ def test_nyquist_count_is_right_on_a_known_case():
     kc = np.hypot(1, wc)
     w = np.geomspace(1e-4, 1e5, 200_000)
     H = 1 / (1j * w + 1)
-    assert closed_loop_unstable_roots(FirstOrder(), w, H, 0.99 * kc, tau) == 0
-    assert closed_loop_unstable_roots(FirstOrder(), w, H, 1.01 * kc, tau) == 2
+    exact = lambda x: 1 / (1j * x + 1)  # noqa: E731
+    assert closed_loop_unstable_roots(FirstOrder(), w, H, 0.99 * kc, tau, exact) == 0
+    assert closed_loop_unstable_roots(FirstOrder(), w, H, 1.01 * kc, tau, exact) == 2
 
 
 def test_critical_gain_agrees_with_nyquist_count(nominal, nyquist_grid):
@@ -84,11 +106,14 @@ def test_critical_gain_agrees_with_nyquist_count(nominal, nyquist_grid):
     w, H = nyquist_grid
     crit = smap.critical_gain(DELAYS)
     assert np.all(np.isfinite(crit.gain))
+    open_loop = closed_loop_unstable_roots(L, w, H, 1e-9, 0.0)
+    assert open_loop == smap.open_loop_unstable
     for tau, gc in zip(DELAYS, crit.gain):
-        below = closed_loop_unstable_roots(L, w, H, gc * (1 - 1e-3), tau)
-        above = closed_loop_unstable_roots(L, w, H, gc * (1 + 1e-3), tau)
-        assert below == closed_loop_unstable_roots(L, w, H, 1e-6, tau), tau
-        assert above > below, tau
+        # nothing changes from G -> 0 up to just below G_crit (stable when the open loop is stable);
+        # a root pair crosses into the right half-plane at G_crit
+        assert closed_loop_unstable_roots(L, w, H, gc * (1 - 1e-3), tau) == open_loop, tau
+        assert closed_loop_unstable_roots(L, w, H, gc * 0.5, tau) == open_loop, tau
+        assert closed_loop_unstable_roots(L, w, H, gc * (1 + 1e-3), tau) == open_loop + 2, tau
 
 
 def test_boundary_points_satisfy_the_loop_equation(nominal):
@@ -145,7 +170,8 @@ def test_min_gain_is_the_lowest_point(nominal):
     g, tau, f = smap.min_gain()
     assert isinstance(smap.min_gain(), MapPoint)
     # independent peak search of |H_nom| (dense solve, golden section on a fine bracket)
-    w = 2 * np.pi * np.geomspace(0.1, 20.0, 20_000)
+    w = np.geomspace(2 * np.pi * 0.1, 2 * np.pi * 20.0, 20_000)
+    w = np.unique(np.concatenate([w] + [x[(x >= w[0]) & (x <= w[-1])] for x in pole_patches(L)]))
     H = dense_loop_response(L, w)
     i = int(np.argmax(np.abs(H)))
     res = scipy.optimize.minimize_scalar(lambda x: -abs(dense_loop_response(L, np.array([x]))[0]),
@@ -293,3 +319,34 @@ def test_cli_figures(tmp_path, capsys):
         assert main(argv + ["--out", str(out)]) == 0
         assert out.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
         assert str(out) in capsys.readouterr().out
+
+
+def test_lightly_damped_mode_between_grid_points():
+    """H = w0^2/(s^2 + 2 zeta w0 s + w0^2), zeta = 1e-5: the resonance (width 2e-4 rad/s) falls between
+    the points of a 300-point grid; the refined map still finds the peak and the right branches."""
+    zeta, w0 = 1e-5, 2 * np.pi * 3.0
+
+    class Resonance:
+        def response(self, s):
+            s = np.asarray(s)
+            return w0**2 / (s * s + 2 * zeta * w0 * s + w0**2)
+
+    with pytest.warns(RuntimeWarning):
+        StabilityMap(Resonance(), np.geomspace(1.0, 10.0, 300), refine=False)
+    smap = stability_map(Resonance(), f_min_hz=1.0, f_max_hz=10.0, n=300)
+    g, tau, f = smap.min_gain()
+    assert g == pytest.approx(2 * zeta * np.sqrt(1 - zeta**2), rel=1e-8)
+    assert 2 * np.pi * f == pytest.approx(w0 * np.sqrt(1 - 2 * zeta**2), rel=1e-8)
+    assert abs(g * np.exp(-2j * np.pi * f * tau) * Resonance().response(2j * np.pi * f) + 1) < 1e-9
+    # arg H = -atan2(2 zeta w0 w, w0^2 - w^2) in (-pi, 0); near the resonance the loop condition is
+    # arg H = w tau - pi - 2 pi m with w0 tau - 2 pi m in (0, pi): solve it with the closed-form phase
+    for delay in (0.01, 0.05, 0.1, 0.45):
+        m = np.floor(w0 * delay / (2 * np.pi))
+        assert 0 < w0 * delay - 2 * np.pi * m < np.pi
+        cond = lambda x: -np.arctan2(2 * zeta * w0 * x, w0**2 - x**2) - (x * delay - np.pi - 2 * np.pi * m)  # noqa: E731
+        wc = scipy.optimize.brentq(cond, w0 * (1 - 1e-2), w0 * (1 + 1e-2), xtol=1e-15, rtol=1e-15)
+        res = smap.critical_gain(delay)
+        assert res.gain == pytest.approx(1 / abs(Resonance().response(1j * wc)), rel=1e-9)
+        assert 2 * np.pi * res.freq_hz == pytest.approx(wc, rel=1e-12)
+        w = 2 * np.pi * res.freq_hz
+        assert abs(res.gain * np.exp(-1j * w * delay) * Resonance().response(1j * w) + 1) < 1e-9

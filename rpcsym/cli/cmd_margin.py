@@ -82,7 +82,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 def run(args: argparse.Namespace) -> int:
     """Table by default; ``--json`` prints ``{"min_gain": {"gain", "delay_s", "freq_hz"}, "critical":
-    [{"delay_s", "gain", "freq_hz"}, ...]}`` (``gain`` null where no branch reaches the delay)."""
+    [{"delay_s", "gain", "freq_hz"}, ...], "open_loop_rhp_poles": int}`` (``gain`` null where no branch
+    reaches the delay inside the frequency range)."""
     from rpcsym.stability import stability_map
 
     check_frequency_args(args)
@@ -95,10 +96,14 @@ def run(args: argparse.Namespace) -> int:
     low = smap.min_gain()
     critical = [{"delay_s": float(d), "gain": float(g), "freq_hz": float(f)}
                 for d, g, f in zip(crit.delay_s, crit.gain, crit.freq_hz)]
+    n_rhp = smap.open_loop_unstable
     if args.json:
-        print_json({"min_gain": low._asdict(), "critical": critical})
+        print_json({"min_gain": low._asdict(), "critical": critical, "open_loop_rhp_poles": n_rhp})
         return 0
     print(f"{lp!r}, {args.f_min_hz:g}-{args.f_max_hz:g} Hz")
+    if n_rhp:
+        print(f"warning: the open loop has {n_rhp} pole(s) in the right half-plane: the closed loop is unstable "
+              f"below G_crit too (G_crit is the first crossing of the boundary)")
     print(f"lowest point of the map: G_Y = {low.gain:.6g} at tau_Y = {1e3 * low.delay_s:.4g} ms, "
           f"{low.freq_hz:.5g} Hz")
     rows = [(f"{1e3 * c['delay_s']:g}", f"{c['gain']:.6g}" if np.isfinite(c["gain"]) else "none in range",
