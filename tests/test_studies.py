@@ -49,7 +49,8 @@ def test_study_runs_finite(results, name):
         assert np.all(r.critical_gain[np.isfinite(r.critical_gain)] > 0)
         # the minimum of the map is the lower bound of the boundary
         assert np.nanmin(r.critical_gain) >= r.min_gain * (1 - 1e-9)
-        assert r.global_min[0] <= r.min_gain * (1 + 1e-9)
+        # (both are refined by different root finders: agree to 1e-6)
+        assert r.global_min[0] <= r.min_gain * (1 + 1e-6)
         assert DELAYS[0] <= r.min_delay_s <= DELAYS[-1]
         # the window minimum lies on the boundary
         assert float(r.stability_map.critical_gain(r.min_delay_s).gain) == pytest.approx(r.min_gain, rel=1e-9)
@@ -89,11 +90,12 @@ def test_case_parameters():
     base = rpcsym.bo105()
     lock = {c.label: c.params(base) for c in get_study("lock").cases}
     vals = sorted(p.lock_number for p in lock.values())
-    expected = sorted([5.08, 5.08 * 0.9, 5.08 * 1.1, 5.08 * 288.15 / 248.15,
-                       5.08 * atmosphere.density(4572.0) / atmosphere.RHO0])
+    g0 = base.lock_number
+    expected = sorted([g0, g0 * 0.9, g0 * 1.1, g0 * 288.15 / 248.15,
+                       g0 * atmosphere.density(4572.0) / atmosphere.RHO0])
     assert np.allclose(vals, expected, rtol=1e-12)
-    # ISA-40 is denser (higher Lock number), 15000 ft thinner
-    assert max(vals) == pytest.approx(5.08 * 1.1612, rel=1e-4) and min(vals) == pytest.approx(5.08 * 0.6292, rel=1e-4)
+    # ISA-40 is denser (higher Lock number), 15000 ft thinner (ISA table ratios 1.1612 and 0.6292)
+    assert max(vals) == pytest.approx(g0 * 1.1612, rel=1e-4) and min(vals) == pytest.approx(g0 * 0.6292, rel=1e-4)
 
     cc = get_study("coning_collective").cases
     for c in cc[1:]:

@@ -61,12 +61,14 @@ def test_apply_trim_consistent():
 
 def test_bo105_data_file_is_trimmed():
     # rpcsym/data/bo105.toml stores the trim at ct_sigma = 0.065 rounded to about 5 digits
+    # (beta0 depends on lock_number, nu_beta and precone: changing those in the data file needs a re-trim)
     p = rpcsym.bo105()
     t = trim(p)
-    assert abs(p.inflow - t.inflow) < 1e-6
-    assert abs(p.theta0 - t.theta0) < 1e-5
-    assert abs(p.profile_drag - t.profile_drag) < 1e-6
-    assert abs(p.beta0 - t.beta0) < 2e-4
+    hint = "bo105.toml trim entries are not the hover trim of its own parameters: write rpcsym.trim.apply_trim"
+    assert abs(p.inflow - t.inflow) < 1e-6, hint
+    assert abs(p.theta0 - t.theta0) < 1e-5, hint
+    assert abs(p.profile_drag - t.profile_drag) < 1e-6, hint
+    assert abs(p.beta0 - t.beta0) < 2e-4, hint
 
 
 def test_trim_trends():
