@@ -8,7 +8,7 @@ percent of full travel. The three identified pilots of Table 1 are ``pilot(1)``,
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
@@ -50,7 +50,7 @@ class Pilot:
     t_p: float
     xi: float
     w_n: float
-    name: str = "custom pilot"
+    name: str = field(default="custom pilot", compare=False)
 
     _RANGES = {
         "mu_p": (0.0, True, "%/g"),
@@ -61,17 +61,17 @@ class Pilot:
     }
 
     def __post_init__(self):
-        for field, (lower, open_, unit) in self._RANGES.items():
-            value = getattr(self, field)
+        for attr, (lower, open_, unit) in self._RANGES.items():
+            value = getattr(self, attr)
             try:
                 x = float(value)
             except (TypeError, ValueError):
-                raise ValueError(f"Pilot.{field}: value {value!r} is not a number") from None
+                raise ValueError(f"Pilot.{attr}: value {value!r} is not a number") from None
             bracket = "(" if open_ else "["
             if not math.isfinite(x) or x < lower or (open_ and x == lower):
-                raise ValueError(f"Pilot.{field}: value {x!r} outside the allowed range {bracket}{lower:g}, inf) "
+                raise ValueError(f"Pilot.{attr}: value {x!r} outside the allowed range {bracket}{lower:g}, inf) "
                                  f"({unit})")
-            object.__setattr__(self, field, x)
+            object.__setattr__(self, attr, x)
         if self.xi > 5.0:
             raise ValueError(f"Pilot.xi: value {self.xi!r} outside the allowed range (0, 5] (fraction of critical; "
                              f"Table 1 gives percent: divide by 100)")

@@ -2,7 +2,8 @@
 
 The transfer matrix ``H(s) = C (sI - A)^-1 B + D`` is evaluated as follows: once per system,
 ``A = Z T Z^H`` (complex Schur form, ``T`` upper triangular, ``Z`` unitary), ``B~ = Z^H B``,
-``C~ = C Z``; then for all frequencies at once ``(sI - T) X = B~`` is solved by back-substitution (``X_i = (B~_i + sum_{j>i} T_ij X_j) / (s - T_ii)``) over the
+``C~ = C Z``; then for all frequencies at once ``(sI - T) X = B~`` is solved by back-substitution,
+``X_i = (B~_i + sum_{j>i} T_ij X_j) / (s - T_ii)``, over the
 ``n`` states, each step a vector operation over the frequencies, and ``H = C~ X + D``.
 
 This is exact for any ``A`` (repeated or defective eigenvalues included), unlike a modal (partial

@@ -42,9 +42,8 @@ def test_pilot_table_1(number):
     assert A.shape == (3, 3) and B.shape == (3, 1) and C.shape == (1, 3) and D.shape == (1, 1)
     ref = np.array([(C @ np.linalg.solve(x * np.eye(3) - A, B) + D)[0, 0] for x in s[::50]])
     np.testing.assert_allclose(p.response(s[::50]), ref, rtol=1e-12)
-    np.testing.assert_allclose(np.sort_complex(p.poles()),
-                               np.sort_complex(np.roots(np.polymul([tp, 1.0], [1 / wn**2, 2 * xi_percent / 100 / wn, 1.0]))),
-                               rtol=1e-10)
+    den_poly = np.polymul([tp, 1.0], [1 / wn**2, 2 * xi_percent / 100 / wn, 1.0])
+    np.testing.assert_allclose(np.sort_complex(p.poles()), np.sort_complex(np.roots(den_poly)), rtol=1e-10)
 
 
 def test_pilot_is_frozen_and_custom_pilots_validated():
@@ -95,6 +94,8 @@ def test_loop_is_eq_10_with_unit_conversions(number):
     h_yc, h_ys = vehicle_response(vehicle, s)
     g1c_rad = g1c * math.pi / 180
     expected = -g1c_rad * p.response(s) * (h_yc + cxy * (g1s / g1c) * h_ys) / G  # Eq. 10
+    # rtol 1e-10, not 1e-14: the attitude-integrator modes (zero eigenvalues) are unobservable from the
+    # acceleration only up to rounding, so H is a cancellation at low frequency (relative error ~1e-16/|s|)
     np.testing.assert_allclose(L.response(s), expected, rtol=1e-10)
     # Eq. 6 without cross-coupling, default gearings from the parameters
     L6 = loop(vehicle, p)

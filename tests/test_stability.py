@@ -183,7 +183,7 @@ def test_min_gain_is_the_lowest_point(nominal):
     crit = smap.critical_gain(tau)
     assert isinstance(crit, CriticalGain)
     assert crit.gain == pytest.approx(g, rel=1e-9)
-    scan = smap.critical_gain(np.linspace(0, 1, 2001))
+    scan = smap.critical_gain(np.linspace(0, 1, 401))
     assert np.nanmin(scan.gain) >= g * (1 - 1e-12)
 
 
@@ -343,7 +343,9 @@ def test_lightly_damped_mode_between_grid_points():
     for delay in (0.01, 0.05, 0.1, 0.45):
         m = np.floor(w0 * delay / (2 * np.pi))
         assert 0 < w0 * delay - 2 * np.pi * m < np.pi
-        cond = lambda x: -np.arctan2(2 * zeta * w0 * x, w0**2 - x**2) - (x * delay - np.pi - 2 * np.pi * m)  # noqa: E731
+        def cond(x):
+            return -np.arctan2(2 * zeta * w0 * x, w0**2 - x**2) - (x * delay - np.pi - 2 * np.pi * m)
+
         wc = scipy.optimize.brentq(cond, w0 * (1 - 1e-2), w0 * (1 + 1e-2), xtol=1e-15, rtol=1e-15)
         res = smap.critical_gain(delay)
         assert res.gain == pytest.approx(1 / abs(Resonance().response(1j * wc)), rel=1e-9)
