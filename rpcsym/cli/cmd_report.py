@@ -2,7 +2,6 @@
 from __future__ import annotations
 
 import argparse
-import sys
 
 from rpcsym.cli.common import add_params_arguments, params_from_args
 
