@@ -451,20 +451,24 @@ class DDecomposition:
                 out[idx] += (2 * (n * sig).sum(axis=1)).astype(int)
         return out.reshape(shape).astype(int)
 
-    def boundary(self, tau_max: float, w_min: float = 0.0, w_max: float = np.inf):
-        """Branch curves for drawing: a list of ``(tau, G)`` arrays with ``0 <= tau <= tau_max``."""
-        w, phi = self.w, self.phase
-        sel = (w >= w_min) & (w <= w_max)
-        w, phi, G = w[sel], phi[sel], np.exp(-self.logmag[sel])
-        base = phi - np.pi
+    def boundary(self, tau_max: float, gain_min: float = 0.0, gain_max: float = np.inf):
+        """Branch curves ``(tau_hat_k(w), G_hat(w))`` for drawing, restricted to ``0 <= tau <= tau_max`` and the
+        gain range: a list of ``(tau, G)`` arrays (``nan`` outside)."""
+        G = np.exp(-self.logmag)
+        sel = (G >= gain_min) & (G <= gain_max)
+        if not np.any(sel):
+            return []
+        # keep one neighbour on each side of the selected runs so the curves reach the frame
+        sel = sel | np.r_[sel[1:], False] | np.r_[False, sel[:-1]]
+        w, base, G = self.w[sel], self.phase[sel] - np.pi, G[sel]
         k_lo = math.ceil(np.min(-base / _TWO_PI))
         k_hi = math.floor(np.max((tau_max * w - base) / _TWO_PI))
         out = []
         for k in range(k_lo, k_hi + 1):
             t = (base + _TWO_PI * k) / w
-            t = np.where((t >= 0) & (t <= tau_max), t, np.nan)
-            if np.any(np.isfinite(t)):
-                out.append((t, G))
+            ok = (t >= 0) & (t <= tau_max)
+            if np.any(ok):
+                out.append((np.where(ok, t, np.nan), G))
         return out
 
 
@@ -600,7 +604,8 @@ class CountMap:
         cb.set_label("unstable closed-loop roots (-)")
         if boundary:
             first = True
-            for t, G in self.decomposition.boundary(float(self.delays.max())):
+            for t, G in self.decomposition.boundary(float(self.delays.max()), float(self.gains.min()) / 1.5,
+                                                     float(self.gains.max()) * 1.5):
                 ax.plot(scale * t, G, color="black", linewidth=0.9, label="stability boundary" if first else None)
                 first = False
         if nominal_gain is not None:

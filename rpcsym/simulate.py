@@ -13,7 +13,9 @@ approximation is the linear interpolation of the delayed output between samples 
 ``tau = 0`` the loop is the ODE ``x' = (A - G B C) x + B w``, discretised the same way.
 
 The history is zero (``x(t) = 0`` for ``t < 0``); the disturbance is an initial state ``x0`` and/or a
-rectangular stick pulse ``w(t)`` (default 1 % for 50 ms).
+rectangular stick pulse ``w(t)`` (default 1 % for 50 ms, its duration rounded up to a whole number of
+steps). Discontinuities (the pulse, the jump of the delayed output at ``t = tau`` when ``x0 != 0``) fall on
+the grid and are integrated exactly.
 """
 from __future__ import annotations
 
@@ -239,13 +241,21 @@ def simulate(system, gain: float, delay: float, t_end: float, step: float | None
     if x_init.shape != (n,):
         raise ValueError(f"x0: must have {n} entries (the loop's states), got {x_init.size}")
     t = h * np.arange(K + 1)
-    w = np.zeros(K + 1)
+    # the pulse is active on the steps that start before its end (duration rounded up to the step);
+    # w_start[k], w_end[k] are its values at the start and the end of step k (right and left limits)
+    w_start = np.zeros(K + 1)
+    w_end = np.zeros(K + 1)
     if pulse is not None:
-        amp, dur = (float(v) for v in pulse)
+        try:
+            amp, dur = (float(v) for v in pulse)
+        except (TypeError, ValueError):
+            raise ValueError("pulse: expected (amplitude, duration) numbers") from None
         if not (math.isfinite(amp) and math.isfinite(dur)) or dur < 0:
-            raise ValueError("pulse: (amplitude, duration) must be finite with duration >= 0 (s)")
-        w[t < dur - 1e-12 * h] = amp
-    if not np.any(x_init) and not np.any(w):
+            raise ValueError("pulse: (amplitude, duration) must be finite with duration in [0, inf) (s)")
+        on = t < dur - 1e-9 * h
+        w_start[on] = amp
+        w_end[on] = amp
+    if not np.any(x_init) and not np.any(w_start):
         raise ValueError("x0, pulse: no disturbance (zero initial state and no pulse): the loop stays at rest")
 
     X = np.zeros((K + 1, n))
@@ -254,18 +264,24 @@ def simulate(system, gain: float, delay: float, t_end: float, step: float | None
     if m == 0:
         Phi, G0, G1 = _foh(A - gain * np.outer(B, C), B, h)
         for k in range(K):
-            X[k + 1] = Phi @ X[k] + G0 * w[k] + G1 * (w[k + 1] - w[k])
-        U = -gain * (X @ C) + w
+            X[k + 1] = Phi @ X[k] + G0 * w_start[k] + G1 * (w_end[k] - w_start[k])
+        U = -gain * (X @ C) + w_start
     else:
         Phi, G0, G1 = _foh(A, B, h)
         Y = np.zeros(K + 1)
         Y[0] = C @ X[0]
-        U[0] = w[0]  # history zero: y(t - tau) = 0 for t < tau
         for k in range(K):
-            j = k + 1 - m
-            U[k + 1] = (-gain * Y[j] if j >= 0 else 0.0) + w[k + 1]
-            X[k + 1] = Phi @ X[k] + G0 * U[k] + G1 * (U[k + 1] - U[k])
+            # delayed output over step k: from y(t_{k-m}) (right limit) to y(t_{k+1-m}) (left limit); the
+            # history is zero, so y jumps at t = 0 when x0 != 0 and the left limit at t = 0 is 0
+            j0, j1 = k - m, k + 1 - m
+            y0 = Y[j0] if j0 >= 0 else 0.0
+            y1 = Y[j1] if j1 >= 1 else 0.0
+            u0 = -gain * y0 + w_start[k]
+            u1 = -gain * y1 + w_end[k]
+            U[k] = u0
+            X[k + 1] = Phi @ X[k] + G0 * u0 + G1 * (u1 - u0)
             Y[k + 1] = C @ X[k + 1]
+        U[K] = -gain * (Y[K - m] if K - m >= 0 else 0.0) + w_start[K]
     y = X @ C
     seat = None
     loop = system if hasattr(system, "state_space") else getattr(system, "loop", None)

@@ -1,0 +1,145 @@
+"""D-decomposition counts against spectral roots, closed forms and finite differences of the roots."""
+import numpy as np
+import pytest
+import scipy.signal
+
+import rpcsym
+from rpcsym.delay_roots import UNSTABLE_ATOL, rightmost_roots
+from rpcsym.loop import loop
+from rpcsym.pilot import pilot
+from rpcsym.root_count import CountMap, count_map, crossing_directions, d_decomposition, unstable_count
+from rpcsym.stability import stability_map
+
+
+def tf(num, den):
+    A, B, C, D = scipy.signal.tf2ss(num, den)
+    assert np.all(D == 0)
+    return A, B, C
+
+
+def plant_with_pilot():
+    A = np.zeros((5, 5))
+    B = np.zeros((5, 1))
+    C = np.zeros((1, 5))
+    A[0, 1] = 1.0
+    A[1, 0], A[1, 1], B[1, 0] = -100.0, -0.4, 100.0
+    A[2, 3] = 1.0
+    A[3, 2], A[3, 3], A[3, 0] = -196.0, -2 * 0.27 * 14.0, 196.0
+    A[4, 4], A[4, 2] = -2.0, 2.0
+    C[0, 4], C[0, 2] = 1.0, 0.3
+    return A, B, C
+
+
+SYSTEMS = {
+    "plant_with_pilot": plant_with_pilot(),
+    "open_loop_unstable": tf([1, 2], np.polymul([1, -0.5], [1, 0.4, 25])),
+    "integrator": tf([3], np.polymul([1, 0], [1, 2, 9])),
+    "negative_dc_gain": tf([-4], np.polymul([1, 1], [1, 0.1, 4])),
+    "two_modes": tf([1, 0.5, 30], np.polymul([1, 0.04, 4], [1, 0.2, 100])),
+}
+
+
+@pytest.fixture(scope="module")
+def real_loop():
+    return loop(rpcsym.Rotorcraft(), pilot(1))
+
+
+@pytest.mark.parametrize("name", sorted(SYSTEMS))
+def test_counts_agree_with_spectral_roots_synthetic(name):
+    S = SYSTEMS[name]
+    rng = np.random.default_rng(11)
+    tau = rng.uniform(0.0, 3.0, 60)
+    G = np.exp(rng.uniform(np.log(0.01), np.log(100.0), 60))
+    counts = unstable_count(S, tau, G)
+    spectral = np.array([rightmost_roots(S, g, t, n=2).unstable_count for t, g in zip(tau, G)])
+    np.testing.assert_array_equal(counts, spectral)
+    assert counts.max() > 0  # the sample reaches unstable regions
+
+
+def test_counts_agree_with_spectral_roots_real_loop(real_loop):
+    smap = stability_map(real_loop)
+    g_min = smap.min_gain().gain
+    rng = np.random.default_rng(5)
+    tau = rng.uniform(0.0, 0.6, 60)
+    G = g_min * np.exp(rng.uniform(np.log(0.05), np.log(30.0), 60))
+    counts = smap.unstable_count(tau, G)  # delegation through the StabilityMap
+    spectral = np.array([rightmost_roots(real_loop, g, t, n=2).unstable_count for t, g in zip(tau, G)])
+    np.testing.assert_array_equal(counts, spectral)
+    assert len(set(counts.tolist())) >= 3
+    np.testing.assert_array_equal(unstable_count(real_loop, tau, G), counts)
+
+
+def test_scalar_closed_form():
+    """s + a + G e^{-s tau}: stable for all delays if G < a; else pairs cross at tau_k = (acos(-a/G) + 2 pi k)/w."""
+    a = 1.0
+    S = (np.array([[-a]]), np.array([[1.0]]), np.array([[1.0]]))
+    taus = np.linspace(0.0, 12.0, 241)
+    assert np.all(unstable_count(S, taus, 0.9 * a) == 0)
+    for G in (1.5, 3.0, 10.0):
+        w = np.sqrt(G**2 - a**2)
+        tau_k = (np.arccos(-a / G) + 2 * np.pi * np.arange(20)) / w
+        expect = 2 * np.searchsorted(tau_k, taus, side="right")
+        got = unstable_count(S, taus, G)
+        near = np.min(np.abs(taus[:, None] - tau_k[None, :]), axis=1) < 1e-9
+        np.testing.assert_array_equal(got[~near], expect[~near])
+
+
+def test_crossing_directions_against_finite_differences():
+    S = plant_with_pilot()
+    dd = d_decomposition(S)
+    for w in (6.0, 9.7, 12.0, 20.0):
+        H = complex(dd.system.response(1j * w))
+        G = 1 / abs(H)
+        for k in (0, 1):
+            tau = (np.mod(np.angle(H) - np.pi, 2 * np.pi) + 2 * np.pi * k) / w
+            d = crossing_directions(S, w, tau)
+            assert d.gain == pytest.approx(G, rel=1e-14)
+            h = 1e-6
+
+            def root(g, t):
+                r = rightmost_roots(S, g, t, n=12).all_roots
+                return r[np.argmin(np.abs(r - 1j * w))]
+
+            fd_tau = (root(G, tau + h).real - root(G, tau - h).real) / (2 * h)
+            fd_gain = (root(G * (1 + h), tau).real - root(G * (1 - h), tau).real) / (2 * h * G)
+            assert d.d_real_d_delay == pytest.approx(fd_tau, rel=1e-5, abs=1e-9)
+            assert d.d_real_d_gain == pytest.approx(fd_gain, rel=1e-5, abs=1e-9)
+
+
+def test_zero_delay_counts_are_eigenvalue_counts():
+    for S in SYSTEMS.values():
+        A, B, C = S
+        gains = np.geomspace(1e-3, 1e3, 300)
+        ev = [np.sum(np.linalg.eigvals(A - g * B @ C).real > UNSTABLE_ATOL) for g in gains]
+        np.testing.assert_array_equal(unstable_count(S, 0.0, gains), ev)
+        assert unstable_count(S, 0.0, 0.0) == np.sum(np.linalg.eigvals(A).real > UNSTABLE_ATOL)
+
+
+def test_broadcast_and_types(real_loop):
+    S = SYSTEMS["two_modes"]
+    out = unstable_count(S, np.linspace(0, 1, 7)[None, :], np.array([0.1, 1.0, 10.0])[:, None])
+    assert out.shape == (3, 7) and out.dtype.kind == "i"
+    assert isinstance(unstable_count(S, 0.5, 1.0), int)
+    smap = stability_map(real_loop)
+    assert d_decomposition(smap) is d_decomposition(real_loop)
+
+
+@pytest.mark.parametrize("delay, gain, field", [(-0.1, 1.0, "delay"), (0.1, -1.0, "gain"), (np.inf, 1.0, "delay"),
+                                                (0.1, np.nan, "gain")])
+def test_bad_input(delay, gain, field):
+    with pytest.raises(ValueError, match=field):
+        unstable_count(SYSTEMS["two_modes"], delay, gain)
+
+
+def test_count_map_and_plot(real_loop, tmp_path):
+    from rpcsym.figures import _pyplot
+
+    plt = _pyplot()
+    m = count_map(real_loop, delays=np.linspace(0, 0.5, 60), gains=np.geomspace(0.5, 50, 50))
+    assert isinstance(m, CountMap) and m.counts.shape == (50, 60)
+    np.testing.assert_array_equal(m.counts[7], unstable_count(real_loop, m.delays, m.gains[7]))
+    ax = m.plot(points=[(0.14, 2.5, "simulator PAO")])
+    assert "delay" in ax.get_xlabel() and "gain" in ax.get_ylabel()
+    ax.figure.savefig(tmp_path / "map.png")
+    assert (tmp_path / "map.png").stat().st_size > 10_000
+    plt.close(ax.figure)
