@@ -240,6 +240,28 @@ def _progress(total: int, disable: bool):
                 dynamic_ncols=True)
 
 
+def _nominal_loop_lines(results) -> list[str]:
+    """Key figures of the nominal pilot-1 loop, beside the simulator experiment (MODEL.md section 4)."""
+    nom = next((r.nominal for r in results if r.nominal.case.g1c is None and r.nominal.case.pilot == 1
+                and not r.nominal.case.set and not r.nominal.case.scale and not r.nominal.case.shift), None)
+    if nom is None:
+        return ["(no study with the nominal case was run)", ""]
+    lines = [f"- lowest point of the stability boundary over 0-{nom.delays_s[-1]:.1f} s: G_Y = {nom.min_gain:.3g} "
+             f"at tau_Y = {1e3 * nom.min_delay_s:.0f} ms, {nom.min_freq_hz:.2f} Hz"]
+    if nom.global_min is not None:
+        g, t, f = nom.global_min
+        lines.append(f"- lowest point of the whole map (any delay): G_Y = {g:.3g} at {1e3 * t:.0f} ms, {f:.2f} Hz")
+    if nom.stability_map is not None:
+        c = nom.stability_map.critical_gain(0.14)
+        lines.append(f"- at the simulator's delay (100 ms added + about 40 ms latency = 140 ms): "
+                     f"G_crit = {float(c.gain):.3g} at {float(c.freq_hz):.2f} Hz; the simulator showed an incipient "
+                     f"PAO at 2.5 x nominal gain, lag regressive mode at 2.28 Hz")
+    if not nom.open_loop_stable:
+        lines.append("- **the nominal open loop H_nom has a right half-plane pole**: the curves still mark where a "
+                     "closed-loop root crosses the imaginary axis, but the region below the boundary is not stable")
+    return lines + [""]
+
+
 def write_report(out: str | Path = "report", params: Params | None = None, options: ReportOptions | None = None,
                  progress: bool = True) -> Path:
     """Write the complete analysis to a folder and return the path of its ``index.md``.
@@ -340,6 +362,8 @@ def write_report(out: str | Path = "report", params: Params | None = None, optio
             summary_lines += ["## " + res.summary_table(), ""]
             all_results.append(res)
             bar.update()
+
+        index += ["", "### The nominal loop (pilot 1, Eq. 6)", ""] + _nominal_loop_lines(all_results)
 
         bar.set_postfix_str("summary")
         save(summary_figure(all_results), out / "summary.png", dpi=options.dpi)
