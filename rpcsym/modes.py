@@ -21,14 +21,26 @@ Naming rule
    (``docs/DEVELOPING.md``). A component whirling in direction ``d`` is progressive if
    ``d w - Omega > 0`` (positive frequency in the rotating frame) and regressive otherwise, so the
    progressive fraction of a group is ``fwd / (fwd + bwd)`` if ``w > Omega`` and 0 otherwise.
-4. *Scores.* ``flap_regressive`` scores ``p_flap * (1 - progressive fraction of flap)``,
-   ``flap_progressive`` ``p_flap * (progressive fraction)``, likewise for lag; these four names are
-   open to oscillatory modes only. ``roll_subsidence`` / ``pitch_subsidence`` score ``p_roll`` /
-   ``p_pitch`` and are open to real roots only; ``roll_attitude`` / ``pitch_attitude`` score the same
-   and are open to zero roots only.
+4. *Scores.* For an oscillatory mode and ``flap_regressive``: the flap fraction of its rotor
+   motion ``p_flap / (p_flap + p_lag)`` times the regressive fraction of its flap whirl (one minus
+   the progressive fraction); likewise ``flap_progressive``, ``lag_regressive``, ``lag_progressive``.
+   For a real root and ``roll_subsidence`` / ``pitch_subsidence``: ``(1 + f) / 2`` with ``f`` the
+   roll / pitch fraction of its airframe motion, ``p_roll / p_body`` / ``p_pitch / p_body``; the
+   same for a zero root and ``roll_attitude`` / ``pitch_attitude``. So of two body roots the one
+   with the larger roll fraction is the roll one, even when both are pitch-dominated (strong
+   roll-pitch coupling), and an eligible body root is never refused. Rotor names are open to oscillatory modes only,
+   subsidences to real roots only, attitudes to zero roots only, and only to modes with at least
+   ``min_score`` of the content concerned (rotor ``p_flap + p_lag``, or airframe ``p_body``). The
+   fractions are relative so that a strongly coupled mode (e.g. a flap regressive mode with most of
+   its energy in the airframe) is still recognised; each score is multiplied by
+   ``0.8 + 0.2 * content`` so that, between otherwise equal candidates, the richer one wins.
 5. *Assignment.* Names and modes are matched one-to-one by maximising the total score
    (:func:`scipy.optimize.linear_sum_assignment`); a match scoring below ``min_score`` is refused.
-   So two modes never share a name.
+   So two modes never share a name. When there are fewer than two real roots, the two subsidences
+   may have coalesced into one oscillatory pair (a strongly coupled airframe): the name
+   ``body_oscillatory`` then joins the assignment, open to oscillatory modes, with the score
+   ``p_body * (1 - |Im lambda| / |lambda|)`` (a pair just born from two real roots lies close to the
+   real axis), so that it does not take the flap regressive name.
 6. *Left-over modes* (a root structure other than the reference one: e.g. a body mode that became
    oscillatory, an over-damped flap mode split into two real roots, a defective double zero root of
    an undamped airframe) are named ``<group>_<kind>``: group the dominant one of flap, lag, roll,
@@ -51,6 +63,7 @@ from dataclasses import dataclass, field, replace
 from typing import Any, Iterable, Iterator, Mapping, Sequence
 
 import numpy as np
+import scipy.linalg
 from scipy.optimize import linear_sum_assignment
 
 __all__ = [
@@ -356,21 +369,40 @@ def _leftover_name(mode: Mode) -> str:
     return f"{group}_{mode.kind}"
 
 
-def _score(mode: Mode, name: str, omega: float) -> float:
+def _score(mode: Mode, name: str, omega: float, min_score: float) -> float:
+    """Assignment score of one mode for one reference name (module docstring, rule 4)."""
     if _NAME_KIND[name] != mode.kind:
         return -math.inf
     group, _, kind = name.partition("_")
     if kind in ("subsidence", "attitude"):
-        return mode.share(group)
-    w = mode.imag
-    prog = mode.whirl[group] if w > omega else 0.0
-    frac = prog if kind == "progressive" else 1.0 - prog
-    return mode.share(group) * frac
+        content = mode.share("body")
+        frac = 0.5 + 0.5 * (mode.share(group) / content if content > 0 else 0.0)
+    else:
+        content = mode.share("flap") + mode.share("lag")
+        prog = mode.whirl[group] if mode.imag > omega else 0.0
+        direction = prog if kind == "progressive" else 1.0 - prog
+        frac = (mode.share(group) / content if content > 0 else 0.0) * direction
+    if content < min_score:
+        return -math.inf
+    return frac * (0.8 + 0.2 * content)
+
+
+def _coalesced_score(mode: Mode, min_score: float) -> float:
+    """Score of an oscillatory mode for being the two subsidences coalesced into one pair."""
+    if mode.kind != "oscillatory" or mode.share("body") < min_score:
+        return -math.inf
+    return mode.share("body") * (1.0 - abs(mode.imag) / abs(mode.eigenvalue))
 
 
 def _name_modes(modes: list[Mode], omega: float, min_score: float) -> list[Mode]:
     names = list(MODE_NAMES)
-    S = np.array([[_score(m, n, omega) for n in names] for m in modes]) if modes else np.zeros((0, 8))
+    # fewer real roots than the two subsidences: they may have coalesced into an oscillatory pair,
+    # which then competes with the rotor modes for the oscillatory modes (module docstring, rule 5)
+    n_real = sum(m.kind == "real" for m in modes)
+    n_coalesced = max(0, 2 - n_real) // 2
+    S = np.array([[_score(m, n, omega, min_score) for n in names] + [_coalesced_score(m, min_score)] * n_coalesced
+                  for m in modes]) if modes else np.zeros((0, 8))
+    names += ["body_oscillatory"] * n_coalesced
     big = 1e6
     cost = np.where(np.isfinite(S), -S, big)
     rows, cols = linear_sum_assignment(cost)
@@ -393,6 +425,21 @@ def _name_modes(modes: list[Mode], omega: float, min_score: float) -> list[Mode]
     for i, m in enumerate(modes):
         out.append(replace(m, name=named[i]))
     return out
+
+
+def _eig(A: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Eigen-decomposition by the QZ algorithm on ``(A, I)``.
+
+    ``numpy.linalg.eig`` (LAPACK ``dgeev``) balances the matrix first; with the attitude columns of
+    the state matrix zero up to rounding (entries ~1e-16) the balancing scaling can return wrong
+    eigenvectors (residuals of order ``|A|``). ``dggev`` permutes but does not scale with ``B = I``.
+    """
+    lam, V = scipy.linalg.eig(A, np.eye(A.shape[0]))
+    res = np.linalg.norm(A @ V - V * lam, axis=0) / np.maximum(np.linalg.norm(V, axis=0), 1e-300)
+    if not np.all(res <= 1e-6 * max(np.linalg.norm(A), 1.0)):
+        raise ValueError("eigen-decomposition failed: eigenvector residuals too large "
+                         f"(max {res.max():.3g} for |A| = {np.linalg.norm(A):.3g})")
+    return lam, V
 
 
 def modes_from_state_matrix(A: np.ndarray, omega: float, weights: Sequence[float], *,
@@ -428,7 +475,7 @@ def modes_from_state_matrix(A: np.ndarray, omega: float, weights: Sequence[float
     weights = np.asarray(weights, dtype=float)
     if zero_tol is None:
         zero_tol = 1e-5 * omega
-    lam, V = np.linalg.eig(A)
+    lam, V = _eig(A)
     zero = np.abs(lam) <= zero_tol
     entries: list[tuple[complex, np.ndarray, str]] = []
     if zero.any():
@@ -590,8 +637,13 @@ def track_modes(items: Iterable, *, min_mac: float = 0.1) -> ModeTracks:
     from a progressive mode of the same whirl). A pair is represented by either member: the
     similarity is the larger of those with ``(q, lambda)`` and ``(conj q, conj lambda)``, so a
     regressive mode whose frequency passes through zero (its ``Im > 0`` member then changes whirl
-    direction) keeps its name. Exact ties are broken in favour of the step's own naming. A mode with no match (more roots than before, or a
-    similarity below ``min_mac``) keeps its own name, suffixed if that name is taken.
+    direction) keeps its name. Exact ties are broken in favour of the step's own naming.
+
+    A track is continued only by a root of the same kind (oscillatory, real, zero): when a pair
+    splits into two real roots, or two real roots merge into a pair, the old track ends (``nan`` from
+    then on) and the new roots start their own. A mode with no match (more roots than before, a
+    change of kind, or a similarity below ``min_mac``) keeps its own name, suffixed if that name is
+    taken; a name whose track ended may be taken up again later by a root of its kind.
 
     Parameters
     ----------
@@ -613,6 +665,7 @@ def track_modes(items: Iterable, *, min_mac: float = 0.1) -> ModeTracks:
     nsteps = len(sets)
     first = sets[0]
     ref: dict[str, tuple[np.ndarray, complex]] = {m.name: (_shape(m, first.weights), m.eigenvalue) for m in first}
+    ref_kind: dict[str, str] = {m.name: m.kind for m in first}
     tracks: dict[str, np.ndarray] = {}
 
     def _store(name, k, lam):
@@ -632,6 +685,8 @@ def track_modes(items: Iterable, *, min_mac: float = 0.1) -> ModeTracks:
         for i, rn in enumerate(ref_names):
             shape_prev, lam_prev = ref[rn]
             for j, m in enumerate(modes):
+                if m.kind != ref_kind[rn]:
+                    continue
                 S[i, j] = _similarity(shape_prev, lam_prev, _shape(m, cur.weights), m.eigenvalue, scale_extra)
                 if rn == m.name:
                     S[i, j] += 1e-9
@@ -654,5 +709,6 @@ def track_modes(items: Iterable, *, min_mac: float = 0.1) -> ModeTracks:
         for m in relabelled:
             _store(m.name, k, m.eigenvalue)
             ref[m.name] = (_shape(m, cur.weights), m.eigenvalue)
+            ref_kind[m.name] = m.kind
         out_sets.append(relabelled)
     return ModeTracks(tracks, out_sets)

@@ -281,7 +281,92 @@ def test_bad_input():
 
 
 # ------------------------------------------------------------------------------------------------
+# a coupled spectrum built from prescribed modes: Table 3 eigenvalues, strongly mixed shapes
+
+
+def cyc(fwd: complex, bwd: complex) -> np.ndarray:
+    """(x_c, x_s) with forward-whirl amplitude |x_c + i x_s| = |fwd| and backward |x_c - i x_s| = |bwd|."""
+    return fwd * np.array([1, -1j]) / 2 + bwd * np.array([1, 1j]) / 2
+
+
+TABLE3 = {
+    "pitch_subsidence": -3.2759, "roll_subsidence": -11.2243, "flap_regressive": -8.5157 + 8.2144j,
+    "lag_regressive": -0.3068 + 13.9703j, "lag_progressive": -0.9277 + 77.5087j,
+    "flap_progressive": -14.5416 + 88.2133j,
+}
+
+
+def prescribed_shapes(rng=None, mix=1.0):
+    """q-vectors of the designed modes; the off-group content is scaled by ``mix`` (random if rng)."""
+    r = (lambda: mix * rng.uniform(0.2, 1.0) * np.exp(2j * np.pi * rng.uniform())) if rng else (lambda: mix)
+    shapes = {
+        # flap regressive: backward flap whirl (nu_beta > 1) with a large body content
+        "flap_regressive": np.r_[cyc(0.15 * r(), 1.0), cyc(0.2 * r(), 0.1 * r()), 0.45 * r(), 0.3j * r()],
+        # lag regressive: forward lag whirl (soft in-plane) with flap and body content
+        "lag_regressive": np.r_[cyc(0.3 * r(), 0.1 * r()), cyc(1.0, 0.25 * r()), 0.3 * r(), 0.15 * r()],
+        "lag_progressive": np.r_[cyc(0.3 * r(), 0.05 * r()), cyc(1.0, 0.2 * r()), 0.05 * r(), 0.05 * r()],
+        "flap_progressive": np.r_[cyc(1.0, 0.2 * r()), cyc(0.3 * r(), 0.05 * r()), 0.1 * r(), 0.1 * r()],
+        "roll_subsidence": np.r_[0.4 * mix, 0.3 * mix, 0.05 * mix, -0.05 * mix, 1.0, 0.3 * mix],
+        "pitch_subsidence": np.r_[-0.3 * mix, 0.4 * mix, 0.05 * mix, 0.05 * mix, 0.3 * mix, 1.0],
+        "roll_attitude": np.r_[0, 0, 0, 0, 1.0, 0],
+        "pitch_attitude": np.r_[0, 0, 0, 0, 0, 1.0],
+    }
+    return shapes
+
+
+def state_matrix_from_modes(shapes: dict, eigenvalues: dict) -> np.ndarray:
+    """A = X L X^-1 with X = [Q; Q L]: a real second-order state matrix with exactly these modes."""
+    cols, lams = [], []
+    for name, q in shapes.items():
+        lam = complex(eigenvalues.get(name, 0.0))
+        q = np.asarray(q, dtype=complex)
+        cols.append(q), lams.append(lam)
+        if lam.imag != 0:
+            cols.append(q.conj()), lams.append(lam.conjugate())
+    Q = np.array(cols).T
+    L = np.diag(lams)
+    X = np.vstack([Q, Q @ L])
+    A = X @ L @ np.linalg.inv(X)
+    assert np.abs(A.imag).max() < 1e-9 * np.abs(A).max()
+    assert np.allclose(A[:6, :6], 0, atol=1e-9) and np.allclose(A[:6, 6:], np.eye(6), atol=1e-9)
+    return A.real
+
+
+def test_table3_spectrum_with_mixed_shapes_is_named_by_content():
+    shapes = prescribed_shapes()
+    A = state_matrix_from_modes(shapes, TABLE3)
+    ms = modes_from_state_matrix(A, OMEGA, np.ones(6))
+    assert ms.names == MODE_NAMES
+    for name, q in shapes.items():
+        m = ms.by_name(name)
+        assert abs(m.eigenvalue - complex(TABLE3.get(name, 0.0))) < 1e-8 * OMEGA, name
+        assert mac(m.q, q) == pytest.approx(1.0, abs=1e-8), name
+    # the flap regressive mode here has more body than flap energy: still named flap_regressive
+    fr = ms.by_name("flap_regressive")
+    assert fr.share("body") > 0.15 and fr.share("flap") > fr.share("lag")
+
+
+@pytest.mark.parametrize("seed", range(20))
+def test_random_mixing_keeps_names(seed):
+    """Random phases and off-group amplitudes (up to 30-100 % of the main component)."""
+    rng = np.random.default_rng(seed)
+    shapes = prescribed_shapes(rng)
+    ms = modes_from_state_matrix(state_matrix_from_modes(shapes, TABLE3), OMEGA, np.ones(6))
+    assert ms.names == MODE_NAMES
+    for name, q in shapes.items():
+        assert mac(ms.by_name(name).q, q) == pytest.approx(1.0, abs=1e-6), name
+
+
+# ------------------------------------------------------------------------------------------------
 # the vehicle (meaningful on the real generated model; the placeholder has no subsidences)
+
+
+def rotor_flap_fraction(m) -> float:
+    return m.share("flap") / (m.share("flap") + m.share("lag"))
+
+
+def body_roll_fraction(m) -> float:
+    return m.share("roll") / m.share("body")
 
 
 @pytest.mark.parametrize("residualize", [True, False])
@@ -294,24 +379,21 @@ def test_vehicle_modes_unique_complete_consistent(residualize):
     assert modes_from_matrices(v.M, v.C, v.K, v.params.omega).names == ms.names
     omega = v.params.omega
     for m in ms:
-        if m.name.startswith(("flap_", "lag_")) and m.kind == "oscillatory":
-            grp, kind = m.name.split("_")
-            other = "lag" if grp == "flap" else "flap"
-            assert m.share(grp) > m.share(other), m.name
-            fwd = m.whirl[grp]
-            if kind == "progressive":
-                assert m.imag > omega and fwd > 0.5, m.name
-            else:
-                assert m.imag < omega or fwd < 0.5, m.name
-        if m.name in ("roll_subsidence", "roll_attitude"):
-            assert m.share("roll") > m.share("pitch")
-        if m.name in ("pitch_subsidence", "pitch_attitude"):
-            assert m.share("pitch") > m.share("roll")
-    assert {"roll_attitude", "pitch_attitude"} <= set(ms.names)
+        if m.name in ("flap_progressive", "lag_progressive"):
+            assert m.imag > omega and m.whirl[m.name.split("_")[0]] > 0.5, m.name
+    # participation consistent with the names, relative to the partner mode (strong coupling allowed)
+    for a, b in (("flap_regressive", "lag_regressive"), ("flap_progressive", "lag_progressive")):
+        if a in ms and b in ms:
+            assert rotor_flap_fraction(ms[a]) > rotor_flap_fraction(ms[b]), (a, b)
+    for a, b in (("roll_subsidence", "pitch_subsidence"), ("roll_attitude", "pitch_attitude")):
+        if a in ms and b in ms:
+            assert body_roll_fraction(ms[a]) > body_roll_fraction(ms[b]), (a, b)
+    assert ms.by_name("roll_attitude").share("roll") > 0.99
+    assert ms.by_name("pitch_attitude").share("pitch") > 0.99
     if is_placeholder(residualize):
         pytest.skip("placeholder generated model: no subsidence roots (undamped airframe)")
-    assert set(MODE_NAMES) <= set(ms.names)
-    assert ms.names[: len(MODE_NAMES)] == MODE_NAMES
+    # the reference root structure (MODEL.md Tables 2 and 3: two real subsidences, four rotor pairs)
+    assert ms.names == MODE_NAMES, "root structure differs from MODEL.md Table 2/3:\n" + ms.table()
 
 
 @pytest.mark.parametrize("residualize", [True, False])
@@ -324,6 +406,8 @@ def test_vehicle_names_agree_with_reference_by_proximity(residualize):
 
     ms = Rotorcraft(residualize=residualize).modes()
     for name, ref in table(residualize).items():
+        if name not in ms:
+            continue  # a different root structure: test_vehicle_modes_unique_complete_consistent fails
         lam_ref = complex(ref.real, ref.imag)
         kind = ms.by_name(name).kind
         same = [m for m in ms if m.kind == kind]
@@ -342,18 +426,25 @@ def test_mac():
     assert mac(a, np.zeros(6)) == 0.0
 
 
-def test_tracking_through_a_frequency_crossing_keeps_arbitrary_labels():
-    """nu_zeta 1.05 -> 1.25 moves the lag progressive root across the flap progressive one
-    (stiff in-plane). Labels given to the first step follow the closed-form roots, whatever they are."""
-    nus = np.linspace(1.05, 1.25, 21)
-    sets = [modes_from_matrices(*decoupled(nu_z=nu, c_z=0.02), OMEGA) for nu in nus]
+@pytest.mark.parametrize("n", [21, 6])
+def test_tracking_through_a_frequency_crossing_keeps_arbitrary_labels(n):
+    """nu_zeta 1.05 -> 1.25 while nu_beta 1.25 -> 1.05: the lag and flap progressive roots cross
+    (stiff in-plane, equal damping: on one horizontal line). Near the crossing each root is nearer the
+    other's previous position than its own, so eigenvalue proximity alone would make them bounce;
+    the MAC follows the shapes. Labels given to the first step follow the closed-form roots,
+    whatever they are; the later steps carry scrambled labels so that their own naming cannot help."""
+    t = np.linspace(0.0, 1.0, n)
+    cases = [dict(nu_z=1.05 + 0.2 * x, nu_b=1.25 - 0.2 * x, c_z=0.02, c_b=0.02) for x in t]
+    sets = [modes_from_matrices(*decoupled(**c), OMEGA) for c in cases]
     fp = [s.by_name("flap_progressive").imag for s in sets]
     lp = [s.by_name("lag_progressive").imag for s in sets]
     assert (lp[0] - fp[0]) * (lp[-1] - fp[-1]) < 0  # the crossing happens
-    labels = {n: f"mode{k}" for k, n in enumerate(reversed(MODE_NAMES))}
-    tracks = track_modes([sets[0].renamed(labels)] + sets[1:])
+    labels = {nm: f"mode{k}" for k, nm in enumerate(reversed(MODE_NAMES))}
+    rng = np.random.default_rng(0)
+    scrambled = [s.renamed(dict(zip(MODE_NAMES, rng.permutation([f"x{k}" for k in range(8)])))) for s in sets[1:]]
+    tracks = track_modes([sets[0].renamed(labels)] + scrambled)
     for name, label in labels.items():
-        expected = np.array([expected_decoupled(nu_z=nu, c_z=0.02)[name] for nu in nus])
+        expected = np.array([expected_decoupled(**c)[name] for c in cases])
         assert np.allclose(tracks[label], expected, atol=1e-8 * OMEGA), name
     for s in tracks.modesets:
         assert set(s.names) == set(labels.values())
@@ -366,7 +457,7 @@ def test_tracking_accepts_vehicles_and_reports_lost_modes():
     assert all(len(a) == 2 and np.all(np.isfinite(a)) for a in tracks.values())
     assert np.all(tracks.freq_hz("lag_regressive") > 0)
     # a root-structure change in a fine sweep: a gyroscopic roll-pitch coupling makes the two
-    # subsidences coalesce into one oscillatory body pair; one name continues on it, the other is lost
+    # subsidences coalesce into one oscillatory body pair: both real tracks end, a new one starts
     M, C, K = decoupled()
     sets = []
     for g in np.linspace(0.0, 30.0, 61):
@@ -375,49 +466,86 @@ def test_tracking_accepts_vehicles_and_reports_lost_modes():
         sets.append(modes_from_matrices(M, C2, K, OMEGA))
     assert "body_oscillatory" in sets[-1] and "roll_subsidence" not in sets[-1]
     tr = track_modes(sets)
-    assert set(tr) == set(MODE_NAMES)  # no new name: the oscillatory pair continues a subsidence
-    last = tr.modesets[-1]
-    assert len(last) == 7
-    lost = [n for n in ("roll_subsidence", "pitch_subsidence") if np.isnan(tr[n][-1])]
-    kept = [n for n in ("roll_subsidence", "pitch_subsidence") if n not in lost]
-    assert len(lost) == 1 and last.by_name(kept[0]).kind == "oscillatory"
-    assert last.by_name(kept[0]).eigenvalue == sets[-1].by_name("body_oscillatory").eigenvalue
+    assert set(tr) == set(MODE_NAMES) | {"body_oscillatory"}
+    born = int(np.argmax(np.isfinite(tr["body_oscillatory"])))
+    assert 0 < born and np.all(np.isfinite(tr["body_oscillatory"][born:]))
+    for n in ("roll_subsidence", "pitch_subsidence"):
+        assert np.all(np.isfinite(tr[n][:born])) and np.all(np.isnan(tr[n][born:]))
+    for n in set(MODE_NAMES) - {"roll_subsidence", "pitch_subsidence"}:
+        assert np.all(np.isfinite(tr[n])), n
+    # the subsidences just before the merge are real and close together (coalescence)
+    a, b = tr["roll_subsidence"][born - 1], tr["pitch_subsidence"][born - 1]
+    assert abs(a - b) < 0.5 * abs(a)
     with pytest.raises(ValueError):
         track_modes([])
 
 
-def _sweep_values(name: str, nominal: float, n: int) -> np.ndarray:
+def _sweep_values(name: str, nominal: float, n: int) -> tuple[np.ndarray, np.ndarray]:
+    """Two sweeps outward from the nominal value: up to +10 % and down to -10 % (absolute ranges for
+    the parameters with nominal 0)."""
     absolute = {"lag_damping": (0.0, 0.027), "k_pbeta": (-0.1, 0.1), "k_pzeta": (-0.1, 0.1)}
     if name in absolute or nominal == 0.0:
         lo, hi = absolute.get(name, (-0.01, 0.01))
-        return np.linspace(lo, hi, n)
-    return nominal * np.linspace(0.9, 1.1, n)
+        return np.linspace(nominal, hi, n), np.linspace(nominal, lo, n)
+    return nominal * np.linspace(1.0, 1.1, n), nominal * np.linspace(1.0, 0.9, n)
 
 
 SWEPT = [p for p in MATRIX_PARAMETERS if p != "n_blades"]  # integer: no +/-10 % sweep
+ROTOR_NAMES = ("flap_regressive", "lag_regressive", "lag_progressive", "flap_progressive")
+
+
+def _structure(ms) -> tuple[int, int, int]:
+    return tuple(sum(m.kind == k for m in ms) for k in ("oscillatory", "real", "zero"))
+
+
+def _body_names_unambiguous(ms) -> bool:
+    """Both subsidences present, one roll-dominated and one pitch-dominated (airframe motion)."""
+    if "roll_subsidence" not in ms or "pitch_subsidence" not in ms:
+        return False
+    return body_roll_fraction(ms["roll_subsidence"]) > 0.5 > body_roll_fraction(ms["pitch_subsidence"])
 
 
 @pytest.mark.parametrize("residualize", [True, False])
 def test_tracking_keeps_names_through_parameter_sweeps(residualize):
-    """+/-10 % of every matrix parameter (absolute ranges for those with nominal 0): at every step the
-    tracked name of each mode equals the name the content rule gives it, and no reference mode
-    present at the start is lost."""
+    """Every matrix parameter from nominal to +10 % and to -10 % (10 steps each). At every step
+    before the root structure (numbers of oscillatory, real and zero roots) first differs from the
+    nominal one (a pair turning into two real roots is physics, e.g. nu_beta -> 1 over-damps the
+    flap regressive mode; naming beyond is the documented left-over rule):
+    (a) each rotor mode and each attitude root has the same tracked name as its content name, and so
+    do the subsidences whenever the content names are unambiguous (one roll-, one pitch-dominated);
+    (b) each rotor mode moves continuously: its new eigenvalue is nearer its own previous one than
+    any other rotor mode's; (c) no rotor mode is lost."""
     base = bo105()
     mod = generated_module(residualize)
-    n = 9
     failures = []
     for name in SWEPT:
-        values = _sweep_values(name, base[name], n)
-        P = np.array([base.replace(**{name: float(x)}).matrix_vector() for x in values])
-        M, C, K, _, _ = mod.matrices(P)
-        omegas = P[:, MATRIX_PARAMETERS.index("omega")]
-        sets = [modes_from_matrices(M[k], C[k], K[k], omegas[k]) for k in range(n)]
-        tracks = track_modes(sets)
-        for k in range(n):
-            if tracks.modesets[k].names != sets[k].names:
-                failures.append((name, float(values[k]), sets[k].names, tracks.modesets[k].names))
-                break
-        for ref_name in set(sets[0].names) & set(MODE_NAMES):
-            if not np.all(np.isfinite(tracks[ref_name])):
-                failures.append((name, "lost", ref_name))
-    assert not failures, failures
+        for values in _sweep_values(name, base[name], 11):
+            P = np.array([base.replace(**{name: float(x)}).matrix_vector() for x in values])
+            M, C, K, _, _ = mod.matrices(P)
+            omegas = P[:, MATRIX_PARAMETERS.index("omega")]
+            sets = [modes_from_matrices(M[k], C[k], K[k], omegas[k]) for k in range(len(values))]
+            tracks = track_modes(sets)
+            stable = 1
+            while stable < len(sets) and _structure(sets[stable]) == _structure(sets[0]):
+                stable += 1
+            for k in range(stable):
+                own, tracked = sets[k], tracks.modesets[k]
+                checked = ROTOR_NAMES + ("roll_attitude", "pitch_attitude")
+                if _body_names_unambiguous(own):
+                    checked += ("roll_subsidence", "pitch_subsidence")
+                by_vec = {id(m.eigenvector): m.name for m in tracked}  # same Mode data, relabelled
+                for m in own:
+                    if m.name in checked and by_vec[id(m.eigenvector)] != m.name:
+                        failures.append((name, float(values[k]), "name", m.name, by_vec[id(m.eigenvector)]))
+            rotor = [tn for tn in ROTOR_NAMES if tn in tracks]
+            for tn in rotor:
+                lam = tracks[tn][:stable]
+                if not np.all(np.isfinite(lam)):
+                    failures.append((name, "lost", tn))
+                    continue
+                for k in range(stable - 1):
+                    own_jump = abs(lam[k + 1] - lam[k])
+                    others = [abs(lam[k + 1] - tracks[o][k]) for o in rotor if o != tn and np.isfinite(tracks[o][k])]
+                    if others and own_jump >= min(others):
+                        failures.append((name, float(values[k + 1]), "jump", tn, lam[k], lam[k + 1]))
+    assert not failures, failures[:10]
