@@ -328,7 +328,7 @@ class StabilityMap:
 
     # --- plotting ---------------------------------------------------------------------------
     def plot(self, ax=None, unit: str = "ms", tau_max_s: float | None = None, label: str | None = None,
-             emphasise: bool = False, **kwargs):
+             emphasise: bool = False, envelope: bool = False, **kwargs):
         """Draw the map: ``G_Y`` (log axis) against ``tau_Y``, all branches in one colour and one legend entry.
 
         Parameters
@@ -342,6 +342,9 @@ class StabilityMap:
             Legend label (default the pilot's name).
         emphasise : bool
             Thick line (the nominal case of a study).
+        envelope : bool
+            Also draw the stability boundary proper, ``G_crit(tau_Y)`` (the lower envelope of the branches,
+            from :meth:`critical_gain` on 600 delays), as the labelled line; the branches are then thin.
         **kwargs
             Passed to ``Axes.plot``.
 
@@ -362,10 +365,17 @@ class StabilityMap:
         if emphasise:
             kwargs.setdefault("linewidth", 2.5)
         color = kwargs.pop("color", None)
+        branch_kw = dict(kwargs)
+        if envelope:
+            delays = np.linspace(0.0, tmax, 600)
+            (line,) = ax.plot(scale * delays, self.critical_gain(delays).gain, color=color, label=label, **kwargs)
+            color = line.get_color()
+            branch_kw.update(linewidth=0.8, alpha=0.45)
         for n, k in enumerate(self.branch_indices(tmax)):
             tau = (self.phase - np.pi + _TWO_PI * k) / self.omega
             tau = np.where((tau >= 0) & (tau <= tmax), tau, np.nan)
-            (line,) = ax.plot(scale * tau, self.gain, color=color, label=label if n == 0 else None, **kwargs)
+            lab = None if envelope or n else label
+            (line,) = ax.plot(scale * tau, self.gain, color=color, label=lab, **branch_kw)
             color = line.get_color()
         ax.set_yscale("log")
         ax.set_xlim(0, scale * tmax)

@@ -260,6 +260,11 @@ def test_plots(nominal):
     assert labels == ["pilot 1"]
     ax = smap.plot(unit="s", tau_max_s=0.5)
     assert ax.get_xlim() == (0.0, 0.5)
+    ax = smap.plot(label="boundary", envelope=True)
+    env = [ln for ln in ax.get_lines() if ln.get_label() == "boundary"]
+    assert len(env) == 1
+    x, y = env[0].get_data()
+    np.testing.assert_allclose(y, smap.critical_gain(x / 1e3).gain, rtol=1e-12)
     with pytest.raises(ValueError, match="unit"):
         smap.plot(unit="min")
     axes = bode_response(L, n=200).plot()

@@ -39,11 +39,17 @@ def run(args: argparse.Namespace) -> int:
     low = smap.min_gain()
     scale = 1e3 if args.unit == "ms" else 1.0
     fig, ax = plt.subplots(figsize=(7, 5))
-    smap.plot(ax=ax, unit=args.unit, label=f"{lp.pilot.name}: boundary G_Y(tau_Y)", emphasise=True)
-    ax.plot([scale * low.delay_s], [low.gain], "o", color="C3",
-            label=f"lowest point: G_Y = {low.gain:.3g}, {scale * low.delay_s:.3g} {args.unit}, {low.freq_hz:.3g} Hz")
+    smap.plot(ax=ax, unit=args.unit, label=f"{lp.pilot.name}: boundary G_crit(tau_Y) (thin: all branches)",
+              emphasise=True, envelope=True)
+    where = "" if low.delay_s <= args.tau_max_s else " (beyond the axis)"
+    ax.plot([scale * min(low.delay_s, args.tau_max_s)], [low.gain], "o", color="C3",
+            label=f"lowest point: G_Y = {low.gain:.3g}, {scale * low.delay_s:.3g} {args.unit}, "
+                  f"{low.freq_hz:.3g} Hz{where}")
+    if smap.open_loop_unstable:
+        ax.text(0.02, 0.98, f"open loop unstable ({smap.open_loop_unstable} poles in the right half-plane)",
+                transform=ax.transAxes, va="top", color="C3", fontsize="small")
     ax.axhline(1.0, color="0.3", linestyle=":", label="nominal loop G_Y = 1")
-    ax.set_title(f"Stability map, {lp.pilot.name}, cxy = {lp.cxy:g} (unstable above the curves)")
+    ax.set_title(f"Stability map, {lp.pilot.name}, cxy = {lp.cxy:g}: unstable above G_crit")
     ax.legend(loc="best", fontsize="small")
     fig.tight_layout()
     fig.savefig(args.out, dpi=120)
