@@ -28,9 +28,10 @@ Naming rule
    roll / pitch fraction of its airframe motion, ``p_roll / p_body`` / ``p_pitch / p_body``; the
    same for a zero root and ``roll_attitude`` / ``pitch_attitude``. So of two body roots the one
    with the larger roll fraction is the roll one, even when both are pitch-dominated (strong
-   roll-pitch coupling), and an eligible body root is never refused. Rotor names are open to oscillatory modes only,
-   subsidences to real roots only, attitudes to zero roots only, and only to modes with at least
-   ``min_score`` of the content concerned (rotor ``p_flap + p_lag``, or airframe ``p_body``). The
+   roll-pitch coupling), and an eligible body root is never refused. Rotor names are open to
+   oscillatory modes only, subsidences to real roots only, attitudes to zero roots only, and only to
+   modes with at least ``min_score`` of the content concerned (rotor ``p_flap + p_lag``, or
+   airframe ``p_body``). The
    fractions are relative so that a strongly coupled mode (e.g. a flap regressive mode with most of
    its energy in the airframe) is still recognised; each score is multiplied by
    ``0.8 + 0.2 * content`` so that, between otherwise equal candidates, the richer one wins.
@@ -87,7 +88,6 @@ _NAME_KIND = {
     "lag_regressive": "oscillatory", "lag_progressive": "oscillatory",
     "roll_attitude": "zero", "pitch_attitude": "zero",
 }
-_KINDS = ("oscillatory", "real", "zero")
 _CYCLIC = {"flap": (0, 1), "lag": (2, 3)}
 _REAL_TOL = 1e-9
 

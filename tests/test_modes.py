@@ -19,7 +19,6 @@ import math
 import numpy as np
 import pytest
 
-import rpcsym
 from rpcsym import Rotorcraft, bo105
 from rpcsym.modes import (DOFS, MODE_NAMES, _zero_basis, mac, modes_from_matrices, modes_from_state_matrix,
                           track_modes)
