@@ -390,6 +390,8 @@ class DelayRoots:
         ``|1 + G e^{-s tau} H(s)|`` at :attr:`roots`.
     all_roots : ndarray, complex
         Every polished loop root inside the trusted disc, sorted like :attr:`roots`.
+    unpolished : int
+        Roots where Newton did not converge (kept at their discretised value; normally 0).
     """
 
     roots: np.ndarray
@@ -400,6 +402,7 @@ class DelayRoots:
     order: int
     residual: np.ndarray
     all_roots: np.ndarray = field(repr=False)
+    unpolished: int = 0
 
     @property
     def rightmost(self) -> complex:
@@ -462,6 +465,7 @@ def rightmost_roots(system, gain: float, delay: float, n: int = 10, order: int |
         ev = np.where(np.abs(ev.imag) <= 1e-12 * np.maximum(1.0, np.abs(ev)), ev.real + 0j, ev)
         found = _sort(ev)
         used = 0
+        unpolished = 0
     else:
         auto = order is None
         N = chebyshev_order(sys_, gain, delay) if auto else int(order)
@@ -473,7 +477,9 @@ def rightmost_roots(system, gain: float, delay: float, n: int = 10, order: int |
             real = np.abs(ev.imag) <= 1e-9 * scale
             start = np.concatenate([ev[real].real + 0j, ev[~real & (ev.imag > 0)]])
             s, ok = _newton(sys_, gain, delay, start)
-            s = s[ok]
+            # a start where Newton did not converge keeps its (trusted, ~1e-8 accurate) discretised value
+            s = np.where(ok, s, start)
+            unpolished = int(np.sum(~ok))
             s = np.where(np.abs(s.imag) <= 1e-12 * np.maximum(1.0, np.abs(s)), s.real + 0j, s)
             s = _dedupe(s)
             upper = s[s.imag > 0]
@@ -494,4 +500,4 @@ def rightmost_roots(system, gain: float, delay: float, n: int = 10, order: int |
         residual = np.abs(1.0 + gain * np.exp(-roots * delay) * sys_.response(roots))
     unstable = int(np.sum(found.real > UNSTABLE_ATOL) + np.sum(sys_.fixed.real > UNSTABLE_ATOL))
     return DelayRoots(roots=roots, unstable_count=unstable, fixed=sys_.fixed.copy(), gain=gain, delay=delay,
-                      order=used, residual=residual, all_roots=found)
+                      order=used, residual=residual, all_roots=found, unpolished=unpolished)
