@@ -55,7 +55,7 @@ import scipy.optimize
 
 from .delay_roots import UNSTABLE_ATOL, DelaySystem, delay_system
 
-__all__ = ["CrossingDirections", "crossing_directions", "DDecomposition", "d_decomposition",
+__all__ = ["CrossingDirections", "crossing_directions", "branch_crossings", "DDecomposition", "d_decomposition",
            "unstable_count", "CountMap", "count_map"]
 
 _TWO_PI = 2.0 * np.pi
@@ -137,6 +137,27 @@ def crossing_directions(system, w, delay) -> CrossingDirections:
     d_tau = -w * (-q.imag) / den          # (ln|H|)' = -Im q
     d_gain = (tau - q.real) / (G * den)   # phi' = Re q
     return CrossingDirections(w.copy(), tau.copy(), G, d_tau, d_gain)
+
+
+def branch_crossings(stability_map, k: int) -> CrossingDirections:
+    """:func:`crossing_directions` along branch ``k`` of a :class:`rpcsym.stability.StabilityMap`.
+
+    Parameters
+    ----------
+    stability_map : StabilityMap
+        Its ``loop``, ``omega`` and ``branch(k)`` are used.
+    k : int
+        Branch index (see :meth:`rpcsym.stability.StabilityMap.branch_indices`).
+
+    Returns
+    -------
+    CrossingDirections
+        At the grid frequencies where ``tau_hat_k(w) >= 0``.
+    """
+    tau, _ = stability_map.branch(int(k))
+    w = np.asarray(stability_map.omega, dtype=float)
+    ok = np.isfinite(tau) & (tau >= 0)
+    return crossing_directions(stability_map.loop, w[ok], tau[ok])
 
 
 # --- the frequency grid -------------------------------------------------------------------------------

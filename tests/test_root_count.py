@@ -143,3 +143,22 @@ def test_count_map_and_plot(real_loop, tmp_path):
     ax.figure.savefig(tmp_path / "map.png")
     assert (tmp_path / "map.png").stat().st_size > 10_000
     plt.close(ax.figure)
+
+
+def test_branch_crossings_follow_the_map_geometry(real_loop):
+    """sign Re ds/dtau = sign dG_hat/dw and sign Re ds/dG = -sign dtau_hat_k/dw along the map's branches."""
+    from rpcsym.root_count import branch_crossings
+
+    smap = stability_map(real_loop, n=4000, tau_max_s=0.5)
+    for k in smap.branch_indices()[:3]:
+        d = branch_crossings(smap, k)
+        tau, G = smap.branch(k)
+        ok = tau >= 0
+        w = smap.omega[ok]
+        np.testing.assert_allclose(d.gain, G[ok], rtol=1e-9)  # minimal realisation vs the full loop
+        dG = np.gradient(G[ok], w)
+        dtau = np.gradient(tau[ok], w)
+        clear = (np.abs(dG) > 1e-3 * np.abs(G[ok]) / w)
+        assert np.all(d.sign_delay[clear] == np.sign(dG[clear]))
+        clear = np.abs(dtau) > 1e-3 * np.maximum(tau[ok], 1e-3) / w
+        assert np.all(d.sign_gain[clear] == -np.sign(dtau[clear]))
