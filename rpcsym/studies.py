@@ -278,18 +278,21 @@ class CaseResult:
                              "global_min": ({"gain": _num(self.global_min[0]), "delay_s": _num(self.global_min[1]),
                                              "freq_hz": _num(self.global_min[2])} if self.global_min else None)}
         if curves:
-            d["critical_gain"] = {"delay_s": self.delays_s.tolist(),
-                                  "gain": [_num(g) for g in self.critical_gain]}
-            d["critical_gain"]["freq_hz"] = ([_num(f) for f in self.critical_freq_hz]
+            d["critical_gain"] = {"delay_s": _list(self.delays_s), "gain": _list(self.critical_gain)}
+            d["critical_gain"]["freq_hz"] = (_list(self.critical_freq_hz)
                                              if self.critical_freq_hz is not None else None)
             d["branches"] = []
             for tau, g, f in self.branches:
                 ok = np.isfinite(tau)
-                d["branches"].append({"delay_s": tau[ok].tolist(), "gain": g[ok].tolist(),
-                                      "freq_hz": f[ok].tolist()})
-            d["bode"] = {"f_hz": self.f_hz.tolist(), "magnitude_db": self.magnitude_db.tolist(),
-                         "phase_deg": self.phase_deg.tolist()}
+                d["branches"].append({"delay_s": _list(tau[ok]), "gain": _list(g[ok]), "freq_hz": _list(f[ok])})
+            d["bode"] = {"f_hz": _list(self.f_hz, 10), "magnitude_db": _list(self.magnitude_db),
+                         "phase_deg": _list(self.phase_deg)}
         return d
+
+
+def _list(a, digits: int = 8) -> list:
+    """An array as a JSON list, rounded to ``digits`` significant digits, non-finite values as ``None``."""
+    return [float(f"{v:.{digits}g}") if math.isfinite(v) else None for v in np.asarray(a, float).tolist()]
 
 
 def _num(x: float) -> float | None:
@@ -351,8 +354,9 @@ class StudyResult:
                 "cases": [r.to_dict(curves) for r in self.results]}
 
     def to_json(self, path: str | Path | None = None, curves: bool = True) -> str:
-        """JSON text of the study (and written to ``path`` if given)."""
-        text = json.dumps(self.to_dict(curves), indent=1)
+        """JSON text of the study (and written to ``path`` if given); compact when it holds the curves."""
+        text = (json.dumps(self.to_dict(curves), separators=(",", ":")) if curves
+                else json.dumps(self.to_dict(curves), indent=1))
         if path is not None:
             Path(path).write_text(text + "\n", encoding="utf-8")
         return text
