@@ -22,6 +22,7 @@
 import matplotlib.pyplot as plt
 
 from rpcsym import studies
+from rpcsym.figures import summary_figure
 
 for s in studies.STUDIES:
     print(f"{s.section:<5s} {s.name:<18s} {len(s.cases)} cases: {', '.join(c.label for c in s.cases[1:])}")
@@ -40,10 +41,12 @@ for name in ("lag_damper", "lock"):
 # ## All studies: how the minimum critical gain moves against nominal
 
 # %%
+results = [studies.run_study(s, n=400) for s in studies.STUDIES]
 print(f"{'study':<18s} {'case':<44s} {'G/G_nom':>8s} {'d tau (ms)':>10s}  trend")
-for s in studies.STUDIES:
-    res = studies.run_study(s, n=400)
+for res in results:
     for row in res.summary()[1:]:
-        print(f"{s.name:<18s} {row['label'][:44]:<44s} {row['gain_ratio']:8.3f} "
+        print(f"{res.name:<18s} {row['label'][:44]:<44s} {row['gain_ratio']:8.3f} "
               f"{1e3 * row['delay_change_s']:+10.0f}  {row['trend']}")
-plt.close("all")
+
+# %%
+summary_figure(results);
