@@ -19,7 +19,6 @@
 # resolution. Here a coarser grid keeps the notebook fast.
 
 # %%
-import matplotlib.pyplot as plt
 
 from rpcsym import studies
 from rpcsym.figures import summary_figure
