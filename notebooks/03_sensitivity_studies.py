@@ -19,7 +19,6 @@
 # resolution. Here a coarser grid keeps the notebook fast.
 
 # %%
-
 from rpcsym import studies
 from rpcsym.figures import summary_figure
 
