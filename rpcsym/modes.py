@@ -473,6 +473,8 @@ def modes_from_state_matrix(A: np.ndarray, omega: float, weights: Sequence[float
     if not omega > 0:
         raise ValueError(f"omega must be > 0 rad/s, got {omega!r}")
     weights = np.asarray(weights, dtype=float)
+    if weights.shape != (n,) or not np.all(np.isfinite(weights)) or np.any(weights <= 0):
+        raise ValueError(f"weights must be {n} positive finite numbers, got {weights!r}")
     if zero_tol is None:
         zero_tol = 1e-5 * omega
     lam, V = _eig(A)

@@ -268,6 +268,17 @@ def test_modeset_api():
         ms.renamed({"lag_regressive": "flap_progressive"})
 
 
+def test_modeset_pickles():
+    """Mode sets travel to worker processes (studies run in parallel)."""
+    import pickle
+
+    ms = modes_from_matrices(*decoupled(), OMEGA)
+    back = pickle.loads(pickle.dumps(ms))
+    assert back.names == ms.names
+    assert np.array_equal(back.eigenvalues, ms.eigenvalues)
+    assert np.array_equal(back["lag_regressive"].eigenvector, ms["lag_regressive"].eigenvector)
+
+
 def test_bad_input():
     with pytest.raises(ValueError, match="6x6"):
         modes_from_matrices(np.eye(4), np.eye(4), np.eye(4), OMEGA)
@@ -277,6 +288,8 @@ def test_bad_input():
     C[0, 0] = np.nan
     with pytest.raises(ValueError, match="non-finite"):
         modes_from_matrices(M, C, K, OMEGA)
+    with pytest.raises(ValueError, match="weights"):
+        modes_from_state_matrix(np.zeros((12, 12)), OMEGA, np.ones(5))
 
 
 # ------------------------------------------------------------------------------------------------

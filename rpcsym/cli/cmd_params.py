@@ -2,6 +2,7 @@
 from __future__ import annotations
 
 import argparse
+import importlib.util
 
 from rpcsym.cli.common import (TRIM_OUTPUTS, add_json_argument, add_params_arguments, format_table, parse_set,
                                params_from_args, print_json)
@@ -32,7 +33,7 @@ def parameter_records(params, changed: dict[str, float] | None = None) -> list[d
         source, status = info.source, info.status
         if name in changed:
             source, status = "--set", "user"
-        elif "ct_sigma" in changed and name in TRIM_OUTPUTS:
+        elif "ct_sigma" in changed and name in TRIM_OUTPUTS and importlib.util.find_spec("rpcsym.trim"):
             source, status = f"hover trim at ct_sigma = {params.ct_sigma:g} (rpcsym.trim)", "trim"
         out.append({
             "name": name, "value": info.value, "unit": info.unit, "meaning": info.meaning,
