@@ -194,67 +194,169 @@ class StabilityMap:
         ------
         ValueError
             Negative or non-finite delays.
+
+        Notes
+        -----
+        Crossings are bracketed between neighbouring grid frequencies (where ``floor((phi - pi - tau w) /
+        2 pi)`` changes) and then solved to machine precision, so the result does not depend on the grid.
+        A pair of crossings inside the two grid intervals around a turning point of a branch (the branch
+        touching ``tau`` almost tangentially) is found from the extremum of ``phi - tau w`` there (bounded
+        scalar optimisation). Only crossings inside the map's frequency range are found.
         """
         tau_in = _nonnegative_delays(delay_s)
         taus = tau_in.reshape(-1)
-        w = self.omega
-        N = w.size
-        c = (self.phase - np.pi) / _TWO_PI
-        rows, idx, ms = [], [], []
-        chunk = max(1, 2_000_000 // N)
-        wn = w / _TWO_PI
-        for start in range(0, taus.size, chunk):
-            t = taus[start:start + chunk]
-            g = np.subtract(c, np.multiply.outer(t, wn))
-            np.floor(g, out=g)  # g[j, i] = floor(tau_hat equation); a change marks a crossing
-            r, i = np.nonzero(g[:, 1:] != g[:, :-1])
-            if r.size == 0:
-                continue
-            ga, gb = g[r, i], g[r, i + 1]
-            n_each = np.abs(gb - ga).astype(np.int64)
-            lo = np.minimum(ga, gb)
-            rr = np.repeat(r, n_each)
-            ii = np.repeat(i, n_each)
-            offset = np.arange(rr.size) - np.repeat(np.cumsum(n_each) - n_each, n_each)
-            rows.append(rr + start)
-            idx.append(ii)
-            ms.append(np.repeat(lo, n_each) + 1 + offset)
+        rows, w_star, G_star, k = self._crossings(taus)
         gain = np.full(taus.size, np.inf)
         freq = np.full(taus.size, np.nan)
         branch = np.full(taus.size, np.nan)
-        if rows:
-            rows = np.concatenate(rows)
-            idx = np.concatenate(idx)
-            m = np.concatenate(ms).astype(float)
-            w_star, G_star = self._refine_crossings(idx, taus[rows], m)
+        if rows.size:
             order = np.lexsort((G_star, rows))
             first = np.ones(order.size, dtype=bool)
             first[1:] = rows[order][1:] != rows[order][:-1]
             best = order[first]
             gain[rows[best]] = G_star[best]
             freq[rows[best]] = w_star[best] / _TWO_PI
-            branch[rows[best]] = -m[best]
+            branch[rows[best]] = k[best]
         shape = tau_in.shape
         if shape == ():
             return CriticalGain(float(tau_in), float(gain[0]), float(freq[0]), float(branch[0]))
         return CriticalGain(tau_in, gain.reshape(shape), freq.reshape(shape), branch.reshape(shape))
 
-    def _refine_crossings(self, idx, tau, m, max_iter: int = 60):
-        """Solve ``phi(w) - pi - tau w - 2 pi m = 0`` in grid interval ``idx`` (Illinois regula falsi)."""
+    def crossings(self, delay_s: float) -> CriticalGain:
+        """Every boundary point at one delay: all ``(w, k)`` with ``tau_hat_k(w) = delay_s``, by frequency.
+
+        Parameters
+        ----------
+        delay_s : float
+            ``tau_Y`` (s), >= 0.
+
+        Returns
+        -------
+        CriticalGain
+            Arrays ``gain``, ``freq_hz``, ``branch`` (one entry per crossing, increasing frequency) and
+            ``delay_s`` (the delay repeated). The smallest gain is :meth:`critical_gain`.
+        """
+        tau = _nonnegative_delays(delay_s)
+        if tau.ndim:
+            raise ValueError("delay_s: crossings() takes one delay (s); use critical_gain() for arrays")
+        _, w_star, G_star, k = self._crossings(tau.reshape(1))
+        order = np.argsort(w_star, kind="stable")
+        return CriticalGain(np.full(order.size, float(tau)), G_star[order], w_star[order] / _TWO_PI, k[order])
+
+    def _crossings(self, taus: np.ndarray):
+        """All crossings of the delays ``taus`` (1-D): ``(row into taus, w, G_hat(w), branch k)``."""
         w = self.omega
-        a, b = w[idx].copy(), w[idx + 1].copy()
+        N = w.size
+        c = (self.phase - np.pi) / _TWO_PI
+        wn = w / _TWO_PI
+        rows, a_list, b_list, ref_list, ms = [], [], [], [], []
+        chunk = max(1, 1_000_000 // N)
+        for start in range(0, taus.size, chunk):
+            t = taus[start:start + chunk]
+            graw = np.subtract(c, np.multiply.outer(t, wn))  # (phi - pi - tau w) / 2 pi
+            g = np.floor(graw)  # a change of floor between neighbours marks a crossing of an integer -k
+            r, i = np.nonzero(g[:, 1:] != g[:, :-1])
+            if r.size:
+                ga, gb = g[r, i], g[r, i + 1]
+                n_each = np.abs(gb - ga).astype(np.int64)
+                lo = np.minimum(ga, gb)
+                rr = np.repeat(r, n_each)
+                ii = np.repeat(i, n_each)
+                offset = np.arange(rr.size) - np.repeat(np.cumsum(n_each) - n_each, n_each)
+                rows.append(rr + start)
+                a_list.append(w[ii])
+                b_list.append(w[ii + 1])
+                ref_list.append(ii)
+                ms.append(np.repeat(lo, n_each) + 1 + offset)
+        extra = self._tangential_pairs(taus, c, wn)
+        if extra is not None:
+            r2, a2, b2, ref2, m2 = extra
+            rows.append(r2)
+            a_list.append(a2)
+            b_list.append(b2)
+            ref_list.append(ref2)
+            ms.append(m2)
+        if not rows:
+            empty = np.zeros(0)
+            return np.zeros(0, dtype=np.int64), empty, empty, empty
+        rows = np.concatenate(rows)
+        m = np.concatenate(ms).astype(float)
+        w_star, G_star = self._refine_crossings(np.concatenate(a_list), np.concatenate(b_list),
+                                                np.concatenate(ref_list), taus[rows], m)
+        return rows, w_star, G_star, -m
+
+    def _tangential_pairs(self, taus: np.ndarray, c: np.ndarray, wn: np.ndarray):
+        """Pairs of crossings inside the two grid intervals around a local extremum of ``g = c - tau wn``.
+
+        ``g`` has a local extremum at grid point i exactly when ``tau`` lies strictly between the slopes
+        ``dc/dwn`` of the intervals on either side of i (the slopes do not depend on the delay, so the
+        candidates are found by a sorted search, not on the full delay x frequency array). Where the floor
+        of ``g`` does not change on either side, the true extremum (bounded scalar optimisation) may still pass
+        an integer: then there are two crossings, bracketed on either side of the extremum.
+        """
+        if c.size < 3:
+            return None
+        slope = np.diff(c) / np.diff(wn)
+        lo = np.minimum(slope[:-1], slope[1:])
+        hi = np.maximum(slope[:-1], slope[1:])
+        order = np.argsort(taus, kind="stable")
+        ts = taus[order]
+        first = np.searchsorted(ts, lo, side="right")
+        last = np.searchsorted(ts, hi, side="left")
+        n_each = np.maximum(last - first, 0)
+        if not n_each.any():
+            return None
+        i = np.repeat(np.arange(1, c.size - 1), n_each)
+        offset = np.arange(i.size) - np.repeat(np.cumsum(n_each) - n_each, n_each)
+        r = order[np.repeat(first, n_each) + offset]
+        tau = taus[r]
+        y0, y1, y2 = (c[i + o] - tau * wn[i + o] for o in (-1, 0, 1))
+        f0, f1, f2 = np.floor(y0), np.floor(y1), np.floor(y2)
+        keep = (f0 == f1) & (f1 == f2)
+        r, i, tau, y0, y1, y2, f1 = r[keep], i[keep], tau[keep], y0[keep], y1[keep], y2[keep], f1[keep]
+        if r.size == 0:
+            return None
+        is_max = y1 > y0
+        target = np.where(is_max, f1 + 1.0, f1)  # the integer the extremum would have to pass
+        slack = np.abs(y1 - y0) + np.abs(y2 - y1)
+        near = np.abs(target - y1) <= 2 * slack
+        w = self.omega
+        out = [[], [], [], [], []]
+        for rj, ij, mx, m, tau in zip(r[near], i[near], is_max[near], target[near], tau[near]):
+            def neg(x, ij=ij, tau=tau, sign=(-1.0 if mx else 1.0)):
+                ph, _ = self._phase_at(np.array([x]), np.array([ij]))
+                return sign * float(ph[0] - np.pi - tau * x) / _TWO_PI
+
+            res = scipy.optimize.minimize_scalar(neg, bounds=(w[ij - 1], w[ij + 1]), method="bounded",
+                                                 options={"xatol": 1e-14 * w[ij]})
+            peak = -res.fun if mx else res.fun
+            if (mx and peak >= m) or (not mx and peak < m):
+                xe = float(res.x)
+                for a, b in ((w[ij - 1], xe), (xe, w[ij + 1])):
+                    for lst, v in zip(out, (rj, a, b, ij, m)):
+                        lst.append(v)
+        if not out[0]:
+            return None
+        return (np.array(out[0], dtype=np.int64), np.array(out[1]), np.array(out[2]),
+                np.array(out[3], dtype=np.int64), np.array(out[4]))
+
+    def _refine_crossings(self, a, b, ref, tau, m, max_iter: int = 60):
+        """Solve ``phi(w) - pi - tau w - 2 pi m = 0`` for w in ``[a, b]`` (Illinois regula falsi).
+
+        ``ref`` is a grid index next to the bracket: the continuous phase is ``phase[ref] + arg(H / H[ref])``.
+        """
+        a, b = np.array(a, dtype=float), np.array(b, dtype=float)
         base = np.pi + _TWO_PI * m
 
         def F(x, sel):
-            ph, H = self._phase_at(x, idx[sel])
-            return ph - base[sel] - tau[sel] * x, H
+            ph, _ = self._phase_at(x, ref[sel])
+            return ph - base[sel] - tau[sel] * x
 
-        fa = self.phase[idx] - base - tau * a
-        fb = self.phase[idx + 1] - base - tau * b
-        # the unwrapped grid phase and the continuous phase agree at the right end of the interval
+        everything = np.arange(a.size)
+        fa, fb = F(a, everything), F(b, everything)
         x = np.where(np.abs(fa) <= np.abs(fb), a, b)
         side = np.zeros(a.size, dtype=np.int8)
-        active = (fa != 0) & (fb != 0)
+        active = (fa != 0) & (fb != 0) & (np.sign(fa) != np.sign(fb))
         for _ in range(max_iter):
             sel = np.nonzero(active)[0]
             if sel.size == 0:
@@ -263,7 +365,7 @@ class StabilityMap:
             xs = (A * FB - B * FA) / (FB - FA)
             bad = ~((xs > A) & (xs < B))
             xs[bad] = 0.5 * (A[bad] + B[bad])
-            fx, _ = F(xs, sel)
+            fx = F(xs, sel)
             x[sel] = xs
             left = np.sign(fx) == np.sign(FA)
             # Illinois: halve the function value kept on the side that did not move twice in a row
@@ -414,7 +516,10 @@ def stability_map(loop, f_min_hz: float = 0.1, f_max_hz: float = 20.0, n: int = 
     Examples
     --------
     >>> import rpcsym
-    >>> smap = rpcsym.stability_map(rpcsym.loop(rpcsym.Rotorcraft(), rpcsym.pilot(1)))
+    >>> from rpcsym.analysis import loop, pilot, stability_map
+    >>> smap = stability_map(loop(rpcsym.Rotorcraft(), pilot(1)))
     >>> gain, delay_s, freq_hz = smap.min_gain()
+    >>> bool(abs(smap.critical_gain(delay_s).gain - gain) < 1e-9 * gain)
+    True
     """
     return StabilityMap(loop, frequency_grid(f_min_hz, f_max_hz, n), tau_max_s=tau_max_s, refine=refine)

@@ -357,3 +357,43 @@ def test_lightly_damped_mode_between_grid_points():
         assert 2 * np.pi * res.freq_hz == pytest.approx(wc, rel=1e-12)
         w = 2 * np.pi * res.freq_hz
         assert abs(res.gain * np.exp(-1j * w * delay) * Resonance().response(1j * w) + 1) < 1e-9
+
+
+def test_tangential_pair_of_crossings_is_found():
+    """H = (s^2 + 0.3 s + 9)/(s^2 + 0.24 s + 36): the phase rises by pi near 3 rad/s, so branch k = 1 has a
+    local maximum of its delay; just below that delay two crossings lie inside one pair of grid intervals
+    (no change of floor on the grid) and must still be found."""
+
+    class ZeroPole:
+        def response(self, s):
+            s = np.asarray(s)
+            return (s * s + 0.3 * s + 9) / (s * s + 0.24 * s + 36)
+
+    def tau_1(x):  # branch k = 1 from the closed-form (continuous) phase
+        phase = np.arctan2(0.3 * x, 9 - x * x) - np.arctan2(0.24 * x, 36 - x * x)
+        return (phase - np.pi + 2 * np.pi) / x
+
+    smap = stability_map(ZeroPole(), f_min_hz=0.1, f_max_hz=3.0, n=200)
+    top = scipy.optimize.minimize_scalar(lambda x: -tau_1(x), bounds=(3.1, 3.4), method="bounded",
+                                         options={"xatol": 1e-12})
+    w_turn, tau_turn = top.x, -top.fun
+    delay = tau_turn - 1e-7
+    roots = [scipy.optimize.brentq(lambda x: tau_1(x) - delay, lo, hi, xtol=1e-15)
+             for lo, hi in ((w_turn - 0.05, w_turn), (w_turn, w_turn + 0.05))]
+    # the pair is inside the two grid intervals around one grid point
+    j = np.searchsorted(smap.omega, w_turn)
+    assert smap.omega[j - 2] < roots[0] and roots[1] < smap.omega[j + 1]
+    found = smap.crossings(delay)
+    w_found = 2 * np.pi * found.freq_hz
+    for r in roots:
+        k = np.argmin(np.abs(w_found - r))
+        assert w_found[k] == pytest.approx(r, rel=1e-9)
+        assert found.branch[k] == 1
+        assert found.gain[k] == pytest.approx(1 / abs(ZeroPole().response(1j * r)), rel=1e-9)
+    residual = found.gain * np.exp(-1j * w_found * delay) * ZeroPole().response(1j * w_found) + 1
+    assert np.abs(residual).max() < 1e-9
+    # just above the turning delay the pair is gone
+    above = 2 * np.pi * smap.crossings(tau_turn + 1e-7).freq_hz
+    assert not np.any(np.abs(above - w_turn) < 0.05)
+    with pytest.raises(ValueError, match="one delay"):
+        smap.crossings([0.1, 0.2])
