@@ -18,17 +18,24 @@ Equations (``sigma`` solidity, ``gamma`` Lock number, ``nu_beta`` rotating flap 
   (:func:`coning_residual`)::
 
       sin(beta0) cos(beta0) + (nu_beta^2 - 1)(beta0 - precone)
-          = (gamma / 2) (theta0 / 4 + twist / 80 - lambda / 3)
+          = (gamma / 2) cos(beta0)^2 (theta0 / 4 + twist / 80 - lambda / 3)
 
-  The right-hand side is the aerodynamic flap moment ``(gamma / 2) int_0^1 (theta(x) x^3 - lambda x^2) dx``
-  with ``int_0^1 x^3 (x - 0.75) dx = 1/80`` (the thrust integrand is ``theta(x) x^2 - lambda x`` and
-  ``int_0^1 x^2 (x - 0.75) dx = 0``). The left-hand side is the centrifugal moment (exact in
-  ``beta0``) plus the root spring, which gives ``nu_beta^2 = 1 + K_beta / (I_beta Omega^2)`` at zero coning.
-  It is solved with a bracketing scalar root finder (Brent's method).
+  The right-hand side is the aerodynamic flap moment
+  ``(gamma / 2) cos(beta0)^2 int_0^1 (theta(x) x^3 - lambda x^2) dx`` with ``int_0^1 x^3 (x - 0.75) dx = 1/80``
+  (the thrust integrand is ``theta(x) x^2 - lambda x`` and ``int_0^1 x^2 (x - 0.75) dx = 0``); the
+  ``cos(beta0)^2`` is that of the derivation (the coned blade sees ``U_T = Omega r cos(beta0)`` and
+  ``U_P = lambda Omega R cos(beta0)``; aligned by the lead with ``derive``). The left-hand side is the
+  centrifugal moment (exact in ``beta0``) plus the root spring, which gives
+  ``nu_beta^2 = 1 + K_beta / (I_beta Omega^2)`` at zero coning. It is solved with a bracketing scalar root
+  finder (Brent's method).
+
+  The thrust keeps the small-coning form above: the same velocities and the shaft-axis component of the
+  blade-normal force would multiply it by ``cos(beta0)^3``, a relative change ``-3 beta0^2 / 2`` (-0.18 % at
+  the nominal 2 deg of coning), which we neglect so that C_T and theta0 do not depend on the flap data.
 
 Given ``C_T`` the first two relations are explicit (``lambda`` first, then ``theta0``); only the coning
-needs a root finder. The derivation may refine the coning equation (``cos beta0`` factors in the
-aerodynamic moment): it lives in :func:`coning_residual` alone so that it can be aligned in one place.
+needs a root finder. The coning equation lives in :func:`coning_residual` alone so that it stays aligned
+with the derivation in one place.
 
 Valid range: ``0 < C_T/sigma <= CT_SIGMA_MAX = 0.15``. The mean lift coefficient of a hovering rotor is
 ``6 C_T / sigma``; at 0.15 it is 0.9, beyond which the constant lift slope (no stall) is not credible.
@@ -122,11 +129,15 @@ def momentum_inflow(ct: float) -> float:
 def coning_residual(beta0: float, theta0: float, inflow: float, params: Params) -> float:
     """Flap moment balance of the coned blade (zero at trim), non-dimensional by ``I_beta Omega^2``.
 
-    ``sin(beta0) cos(beta0) + (nu_beta^2 - 1)(beta0 - precone) - (gamma/2)(theta0/4 + twist/80 - lambda/3)``.
-    This is the one place to change if the derivation refines the coning equation.
+    ``sin(beta0) cos(beta0) + (nu_beta^2 - 1)(beta0 - precone)
+    - (gamma/2) cos(beta0)^2 (theta0/4 + twist/80 - lambda/3)``.
+
+    This is the zeroth-order flap equation of the derivation (``derive``, virtual work of the trim
+    loads): the coned blade sees ``U_T = Omega r cos(beta0)`` and ``U_P = lambda Omega R cos(beta0)``,
+    hence the ``cos(beta0)^2`` of the aerodynamic moment. A test checks it against the derived expression.
     """
     structural = math.sin(beta0) * math.cos(beta0) + (params.nu_beta**2 - 1.0) * (beta0 - params.precone)
-    aero = 0.5 * params.lock_number * (theta0 / 4.0 + params.twist / 80.0 - inflow / 3.0)
+    aero = 0.5 * params.lock_number * math.cos(beta0) ** 2 * (theta0 / 4.0 + params.twist / 80.0 - inflow / 3.0)
     return structural - aero
 
 

@@ -25,8 +25,10 @@ def test_trim_satisfies_momentum_and_bem(cts):
     theta = t.theta0 + p.twist * (x - 0.75)
     ct_bem = 0.5 * sigma * a * np.sum(w * (theta * x**2 - t.inflow * x))
     assert abs(ct_bem - t.ct) < 1e-12
-    # coning: aerodynamic flap moment integrated numerically, centre-spring balance
-    m_aero = 0.5 * p.lock_number * np.sum(w * x * (theta * x**2 - t.inflow * x))
+    # coning: aerodynamic flap moment integrated numerically (U_T = x cos(beta0), U_P = lambda cos(beta0)
+    # of the coned blade), centre-spring balance
+    c = math.cos(t.beta0)
+    m_aero = 0.5 * p.lock_number * np.sum(w * x * ((x * c) ** 2 * theta - (t.inflow * c) * (x * c)))
     lhs = math.sin(t.beta0) * math.cos(t.beta0) + (p.nu_beta**2 - 1) * (t.beta0 - p.precone)
     assert abs(lhs - m_aero) < 1e-12
     assert abs(coning_residual(t.beta0, t.theta0, t.inflow, p)) < 1e-14
