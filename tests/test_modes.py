@@ -511,10 +511,13 @@ def _structure(ms) -> tuple[int, int, int]:
 
 
 def _body_names_unambiguous(ms) -> bool:
-    """Both subsidences present, one roll-dominated and one pitch-dominated (airframe motion)."""
+    """Both subsidences present and clearly told apart by their airframe motion: the odds
+    ``r / (1 - r)`` of the roll fraction ``r`` are at least 4 times larger for the roll subsidence
+    (both may be pitch-dominated in energy: Iyy is 3.5 Ixx)."""
     if "roll_subsidence" not in ms or "pitch_subsidence" not in ms:
         return False
-    return body_roll_fraction(ms["roll_subsidence"]) > 0.5 > body_roll_fraction(ms["pitch_subsidence"])
+    ra, rb = body_roll_fraction(ms["roll_subsidence"]), body_roll_fraction(ms["pitch_subsidence"])
+    return ra * (1 - rb) >= 4 * rb * (1 - ra)
 
 
 @pytest.mark.parametrize("residualize", [True, False])
@@ -524,7 +527,7 @@ def test_tracking_keeps_names_through_parameter_sweeps(residualize):
     nominal one (a pair turning into two real roots is physics, e.g. nu_beta -> 1 over-damps the
     flap regressive mode; naming beyond is the documented left-over rule):
     (a) each rotor mode and each attitude root has the same tracked name as its content name, and so
-    do the subsidences whenever the content names are unambiguous (one roll-, one pitch-dominated);
+    do the subsidences whenever the content names are unambiguous (see _body_names_unambiguous);
     (b) each rotor mode moves continuously: its new eigenvalue is nearer its own previous one than
     any other rotor mode's; (c) no rotor mode is lost."""
     base = bo105()
