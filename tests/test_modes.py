@@ -462,6 +462,22 @@ def test_tracking_through_a_frequency_crossing_keeps_arbitrary_labels(n):
         assert set(s.names) == set(labels.values())
 
 
+def test_tracking_through_zero_regressive_frequency():
+    """A heavily damped flap pair: the rotating damped frequency w_d = sqrt(nu^2 - c^2/4) passes
+    through 1/rev as nu_beta grows, so the regressive root passes through zero frequency and its
+    Im > 0 member changes whirl direction (with the rotor before, against after). The track is
+    the same mode throughout (closed form -c/2 + i |1 - w_d| per rev), and so is the name."""
+    c = 0.6
+    nus = np.linspace(1.0, 1.15, 16)
+    sets = [modes_from_matrices(*decoupled(nu_b=nu, c_b=c), OMEGA) for nu in nus]
+    whirl = [s.by_name("flap_regressive").whirl["flap"] for s in sets]
+    assert whirl[0] > 0.99 and whirl[-1] < 0.01  # the flip happens
+    tracks = track_modes([sets[0].renamed({"flap_regressive": "A"})] + sets[1:])
+    expected = [expected_decoupled(nu_b=nu, c_b=c)["flap_regressive"] for nu in nus]
+    assert np.allclose(tracks["A"], expected, atol=1e-8 * OMEGA)
+    assert all(s.names == MODE_NAMES for s in sets)
+
+
 def test_tracking_accepts_vehicles_and_reports_lost_modes():
     v = Rotorcraft()
     tracks = track_modes([v, v.replace(nu_zeta=0.68)])
