@@ -71,11 +71,16 @@ class BladeLoads:
         ``{'b', 'z', 'ax', 'ay', 'theta'}`` -> first-order generalised force (``theta``: the moment about
         the feathering axis).
     trim : dict
-        The same at zeroth order (steady loads of the trimmed blade).
+        The same at zeroth order (steady loads of the trimmed blade); ``yaw``: the blade's steady
+        aerodynamic moment about the shaft axis.
+    parts : dict
+        ``name -> {'inertial', 'aero'}``: the two contributions to ``linear`` (springs and dampers
+        excluded).
     """
 
     linear: dict
     trim: dict
+    parts: dict
 
 
 def _segment_loads(seg: kin.Segment, mass_limits, aero_limits, feather, shaft):
@@ -100,7 +105,7 @@ def _segment_loads(seg: kin.Segment, mass_limits, aero_limits, feather, shaft):
     # virtual displacements of the coordinates and of the pitch-bearing rotation
     jac = {name: (p1.diff(fn), p2.diff(fn)) for name, fn in _FUNCS.items()}
     jac["theta"] = (_cross(feather[0], arm0), _cross(feather[0], arm1) + _cross(feather[1], arm0))
-    lin, trim = {}, {}
+    lin, trim, parts = {}, {}, {}
     # steady aerodynamic moment of the blade about the shaft axis (rotor torque share)
     trim["yaw"] = integrate_radially(to_plain(_dot(f0, _cross(shaft[0], arm0))), *aero_limits)
     for name, (j1, j2) in jac.items():
@@ -108,11 +113,12 @@ def _segment_loads(seg: kin.Segment, mass_limits, aero_limits, feather, shaft):
         inertial_trim = -_dot(a0, j1)
         aero_lin = _dot(f1, j1) + _dot(f0, j2)
         aero_trim = _dot(f0, j1)
-        lin[name] = (integrate_radially(m_line * to_plain(inertial_lin), *mass_limits)
-                     + integrate_radially(to_plain(aero_lin), *aero_limits))
+        parts[name] = {"inertial": integrate_radially(m_line * to_plain(inertial_lin), *mass_limits),
+                       "aero": integrate_radially(to_plain(aero_lin), *aero_limits)}
+        lin[name] = parts[name]["inertial"] + parts[name]["aero"]
         trim[name] = (integrate_radially(m_line * to_plain(inertial_trim), *mass_limits)
                       + integrate_radially(to_plain(aero_trim), *aero_limits))
-    return lin, trim
+    return lin, trim, parts
 
 
 def blade_loads(verbose: bool = False) -> BladeLoads:
@@ -128,6 +134,7 @@ def blade_loads(verbose: bool = False) -> BladeLoads:
     inner = _segment_loads(kin.inboard_segment(), (r0, e), (0, e), feather, shaft)
     outer = _segment_loads(kin.outboard_segment(), (e, R), (e, R), feather, shaft)
     lin = {k: inner[0][k] + outer[0][k] for k in inner[0]}
+    parts = {k: {p: inner[2][k][p] + outer[2][k][p] for p in ("inertial", "aero")} for k in inner[2]}
     trim = {k: inner[1][k] + outer[1][k] for k in inner[1]}
     trim["yaw"] = sp.simplify(trim["yaw"])
     b0, b1, _ = STATE_SYMBOLS["b"]
@@ -136,4 +143,4 @@ def blade_loads(verbose: bool = False) -> BladeLoads:
     lin["z"] += -K_zeta * z0 - C_lag * z1
     if verbose:
         print(f"  blade loads derived in {time.perf_counter() - t_start:.1f} s")
-    return BladeLoads(lin, trim)
+    return BladeLoads(lin, trim, parts)
