@@ -20,7 +20,7 @@ __all__ = ["use_agg", "study_figure", "summary_figure", "trim_figure", "modes_fi
 #: The flight-simulator PAO (MODEL.md section 4): gain 2.5 x nominal at 100 ms added + about 40 ms latency.
 SIMULATOR_POINT = (0.14, 2.5)
 
-_NOMINAL_STYLE = {"color": "black", "linewidth": 2.6, "linestyle": "-", "zorder": 5}
+_NOMINAL_STYLE = {"color": "black", "linewidth": 2.6, "linestyle": "-", "zorder": 2.5}  # under the cases
 _LINESTYLES = ("-", "--", "-.", ":", (0, (5, 1, 1, 1, 1, 1)))
 
 
