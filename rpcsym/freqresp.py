@@ -7,7 +7,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-__all__ = ["frequency_grid", "BodeResponse", "NyquistResponse", "bode_response", "nyquist_response"]
+__all__ = ["frequency_grid", "refine_frequencies", "BodeResponse", "NyquistResponse", "bode_response",
+           "nyquist_response"]
 
 
 def _positive_finite(name: str, value, unit: str) -> float:
@@ -45,6 +46,49 @@ def frequency_grid(f_min_hz: float = 0.1, f_max_hz: float = 20.0, n: int = 2000)
         raise ValueError(f"f_max_hz: value {hi!r} must exceed f_min_hz = {lo!r} (empty frequency range)")
     n = _count("n", n)
     return np.geomspace(lo, hi, n)
+
+
+def refine_frequencies(response, w: np.ndarray, H: np.ndarray | None = None, max_step: float = 0.5,
+                       max_rounds: int = 40) -> tuple[np.ndarray, np.ndarray]:
+    """Insert frequencies where a response changes fast, until ``|log(H_{i+1} / H_i)| <= max_step``.
+
+    Each round puts three log-spaced points into every offending interval (so it shrinks by 4); lightly
+    damped poles and zeros are resolved after a few rounds, a pole or zero on the axis stops at ``max_rounds``.
+
+    Parameters
+    ----------
+    response : callable
+        ``response(s)`` for complex ``s`` (rad/s), e.g. :meth:`rpcsym.loop.Loop.response`.
+    w : ndarray
+        Increasing angular frequencies (rad/s, > 0).
+    H : ndarray, optional
+        ``response(1j * w)`` if already known.
+    max_step : float
+        Largest allowed ``|log|H_{i+1}/H_i|| + i arg(H_{i+1}/H_i)|`` (nepers and rad).
+    max_rounds : int
+        Refinement rounds at most.
+
+    Returns
+    -------
+    w, H : ndarray
+        The refined grid and the response on it.
+    """
+    w = np.asarray(w, dtype=float)
+    H = response(1j * w) if H is None else np.asarray(H, dtype=complex)
+    frac = np.array([0.25, 0.5, 0.75])
+    for _ in range(max_rounds):
+        with np.errstate(divide="ignore", invalid="ignore"):
+            r = H[1:] / H[:-1]
+            step = np.hypot(np.log(np.abs(r)), np.angle(r))
+        bad = np.nonzero(~(step <= max_step))[0]
+        if bad.size == 0:
+            break
+        lw = np.log(w)
+        new = np.exp(lw[bad, None] + frac[None, :] * (lw[bad + 1] - lw[bad])[:, None]).reshape(-1)
+        pos = np.repeat(bad + 1, frac.size)
+        H = np.insert(H, pos, response(1j * new))
+        w = np.insert(w, pos, new)
+    return w, H
 
 
 def _checked_frequencies(f_hz, f_min_hz, f_max_hz, n) -> np.ndarray:
@@ -209,7 +253,7 @@ class NyquistResponse:
 
 
 def bode_response(loop, f_hz=None, f_min_hz: float = 0.1, f_max_hz: float = 20.0, n: int = 2000,
-                  label: str | None = None) -> BodeResponse:
+                  label: str | None = None, refine: bool = True) -> BodeResponse:
     """Bode response of a loop's ``H_nom``.
 
     Parameters
@@ -223,6 +267,9 @@ def bode_response(loop, f_hz=None, f_min_hz: float = 0.1, f_max_hz: float = 20.0
         Number of frequencies (>= 2).
     label : str, optional
         Legend label (default the pilot's name).
+    refine : bool
+        With the default grid (``f_hz`` not given): insert frequencies where ``H_nom`` changes fast (see
+        :func:`refine_frequencies`) so that lightly damped peaks are drawn.
 
     Raises
     ------
@@ -230,11 +277,16 @@ def bode_response(loop, f_hz=None, f_min_hz: float = 0.1, f_max_hz: float = 20.0
         Empty or non-positive frequency range, ``n < 2``.
     """
     f = _checked_frequencies(f_hz, f_min_hz, f_max_hz, n)
-    return BodeResponse(f, loop.frequency_response(2 * np.pi * f), _label(loop, label))
+    H = loop.frequency_response(2 * np.pi * f)
+    if refine and f_hz is None:
+        w, H = refine_frequencies(loop.response, 2 * np.pi * f, H)
+        f = w / (2 * np.pi)
+    return BodeResponse(f, H, _label(loop, label))
 
 
 def nyquist_response(loop, gain: float = 1.0, delay: float = 0.0, f_hz=None, f_min_hz: float = 0.01,
-                     f_max_hz: float = 100.0, n: int = 20000, label: str | None = None) -> NyquistResponse:
+                     f_max_hz: float = 100.0, n: int = 20000, label: str | None = None,
+                     refine: bool = True) -> NyquistResponse:
     """Nyquist curve of the delayed loop ``G exp(-s tau) H_nom(s)`` on ``s = jw``, delay applied exactly.
 
     Parameters
@@ -244,7 +296,7 @@ def nyquist_response(loop, gain: float = 1.0, delay: float = 0.0, f_hz=None, f_m
         ``G_Y`` > 0.
     delay : float
         ``tau_Y`` >= 0 (s).
-    f_hz, f_min_hz, f_max_hz, n, label
+    f_hz, f_min_hz, f_max_hz, n, label, refine
         As in :func:`bode_response` (wider default range, so the curve closes near the origin).
 
     Raises
@@ -255,4 +307,10 @@ def nyquist_response(loop, gain: float = 1.0, delay: float = 0.0, f_hz=None, f_m
     G = _positive_finite("gain", gain, "-")
     f = _checked_frequencies(f_hz, f_min_hz, f_max_hz, n)
     L = G * loop.frequency_response(2 * np.pi * f, delay=delay)
+    if refine and f_hz is None:
+        def delayed(s):
+            return G * loop.frequency_response(np.imag(s), delay=delay)
+
+        w, L = refine_frequencies(delayed, 2 * np.pi * f, L)
+        f = w / (2 * np.pi)
     return NyquistResponse(f, L, G, float(delay), label)

@@ -18,7 +18,7 @@ from typing import NamedTuple
 import numpy as np
 import scipy.optimize
 
-from .freqresp import _positive_finite, frequency_grid
+from .freqresp import _positive_finite, frequency_grid, refine_frequencies
 
 __all__ = ["StabilityMap", "MapPoint", "CriticalGain", "stability_map"]
 
@@ -126,21 +126,9 @@ class StabilityMap:
         return H
 
     def _refine_grid(self, w: np.ndarray, H: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """Insert log-midpoints wherever ``|log(H_{i+1}/H_i)| > MAX_STEP`` (lightly damped poles or zeros)."""
-        for _ in range(self.MAX_ROUNDS):
-            r = H[1:] / H[:-1]
-            bad = np.nonzero(np.hypot(np.log(np.abs(r)), np.angle(r)) > self.MAX_STEP)[0]
-            if bad.size == 0:
-                break
-            # three points per offending interval: it shrinks by 4 per round
-            frac = np.array([0.25, 0.5, 0.75])
-            lw = np.log(w)
-            new = np.exp(lw[bad, None] + frac[None, :] * (lw[bad + 1] - lw[bad])[:, None]).reshape(-1)
-            Hn = self._checked(self.loop.response(1j * new))
-            pos = np.repeat(bad + 1, frac.size)
-            w = np.insert(w, pos, new)
-            H = np.insert(H, pos, Hn)
-        return w, H
+        """Insert frequencies wherever ``|log(H_{i+1}/H_i)| > MAX_STEP`` (lightly damped poles or zeros)."""
+        return refine_frequencies(lambda s: self._checked(self.loop.response(s)), w, H, self.MAX_STEP,
+                                  self.MAX_ROUNDS)
 
     def __repr__(self) -> str:
         return (f"StabilityMap({self.loop!r}, {self.freq_hz[0]:g}-{self.freq_hz[-1]:g} Hz, "

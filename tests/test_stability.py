@@ -237,6 +237,15 @@ def test_bode_and_nyquist_responses(nominal):
     np.testing.assert_allclose(b.response, L.response(2j * np.pi * b.freq_hz), rtol=1e-14)
     np.testing.assert_allclose(b.magnitude_db, 20 * np.log10(np.abs(b.response)), rtol=1e-14)
     assert np.abs(np.diff(b.phase_deg)).max() < 180
+    r = b.response[1:] / b.response[:-1]  # refined: lightly damped peaks resolved
+    assert np.hypot(np.log(np.abs(r)), np.angle(r)).max() <= 0.5
+    assert b.freq_hz[0] == pytest.approx(0.1) and b.freq_hz[-1] == pytest.approx(20.0)
+    assert np.all(np.diff(b.freq_hz) > 0)
+    nq = nyquist_response(L, gain=2.0, delay=0.3, n=400)
+    r = nq.response[1:] / nq.response[:-1]
+    assert np.hypot(np.log(np.abs(r)), np.angle(r)).max() <= 0.5
+    np.testing.assert_allclose(nq.response, 2.0 * L.frequency_response(2 * np.pi * nq.freq_hz, delay=0.3),
+                               rtol=1e-13)
     f = np.array([0.5, 2.0, 7.0])
     nq = nyquist_response(L, gain=3.0, delay=0.2, f_hz=f)
     np.testing.assert_allclose(nq.response, 3.0 * np.exp(-2j * np.pi * f * 0.2) * L.response(2j * np.pi * f),
