@@ -82,7 +82,7 @@ class StabilityMap:
     ----------
     loop : rpcsym.Loop
     freq_hz, omega : ndarray
-        The frequency grid (Hz, rad/s).
+        The frequency grid (Hz, rad/s): log-spaced, refined where H_nom changes fast.
     response : ndarray, complex
         ``H_nom(j omega)``.
     gain : ndarray
@@ -96,7 +96,7 @@ class StabilityMap:
     #: Largest change of ``log H_nom`` (magnitude and phase, in nepers/rad) between neighbouring grid points
     #: before the grid is refined there.
     MAX_STEP = 0.5
-    #: Refinement rounds (each halves the offending intervals in log frequency).
+    #: Refinement rounds at most (each shrinks the offending intervals by 4 in log frequency).
     MAX_ROUNDS = 40
 
     def __init__(self, loop, freq_hz: np.ndarray, tau_max_s: float = 1.0, refine: bool = True):
