@@ -40,6 +40,7 @@ For ``tau = 0`` the roots are the eigenvalues of ``A - G B C`` (no discretisatio
 from __future__ import annotations
 
 import math
+import warnings
 import weakref
 from dataclasses import dataclass, field
 
@@ -52,6 +53,11 @@ __all__ = ["DelaySystem", "DelayRoots", "delay_system", "rightmost_roots", "cheb
 #: A root counts as unstable when its real part exceeds this (rad/s). Fixed roots at the origin that belong
 #: to defective (Jordan) blocks are computed with errors of order sqrt(eps) ||A||, hence not 0.
 UNSTABLE_ATOL = 1e-6
+
+#: Markov series: terms beyond the relative degree, and the radius (in units of the largest pole modulus)
+#: beyond which it replaces the Schur evaluation; (1/8)^36 ~ 3e-33.
+_N_MARKOV = 36
+_SERIES_FACTOR = 8.0
 
 #: Relative rank tolerance of the controllability/observability staircase.
 _RANK_RTOL = 1e-9
@@ -82,6 +88,14 @@ def _staircase(A: np.ndarray, B: np.ndarray, rtol: float) -> tuple[np.ndarray, i
         k += r
         scale = scale_a
     return Q, k
+
+
+def _balance(A, B, C):
+    """``(D^-1 A D, D^-1 B, C D)`` with the power-of-two diagonal ``D`` of ``scipy.linalg.matrix_balance``."""
+    if A.shape[0] == 0:
+        return A, B, C
+    _, (scale, _) = scipy.linalg.matrix_balance(A, permute=False, separate=True)
+    return A * (1.0 / scale)[:, None] * scale[None, :], B / scale[:, None], C * scale[None, :]
 
 
 def _minimal(A, B, C, rtol=_RANK_RTOL):
@@ -143,7 +157,12 @@ class DelaySystem:
                                  f"neutral), got {float(D.reshape(())):g}")
         self.A, self.B, self.C = A, B, C
         self.open_loop_poles = np.linalg.eigvals(A)
-        Am, Bm, Cm, fixed = _minimal(A, B, C)
+        # diagonal balancing (exact similarity in floating point) before the rank decisions and the Schur form:
+        # it keeps companion-like realisations from losing digits
+        Ab, Bb, Cb = _balance(A, B, C)
+        Am, Bm, Cm, fixed = _minimal(Ab, Bb, Cb)
+        if Am.shape[0]:
+            Am, Bm, Cm = _balance(Am, Bm, Cm)
         if Am.shape[0] == 0:
             raise ValueError("A, B, C: the loop transfer function is identically zero (no controllable and "
                              "observable state)")
@@ -155,15 +174,26 @@ class DelaySystem:
         self._b = (Z.conj().T @ Bm)[:, 0]
         self._c = (Cm @ Z)[0]
         self.poles = self._diag.copy()
-        # leading Markov parameter: H(s) ~ c A^(m-1) b / s^m for large s
-        v = Bm[:, 0]
-        for m in range(1, Am.shape[0] + 1):
+        # Markov parameters M_k = C A^(k-1) B: H(s) = sum_k M_k s^-k for |s| > rho(A). The first non-zero one
+        # gives the relative degree m and the asymptote H ~ M_m / s^m; the exactly-zero ones are set to 0.
+        v = Bm[:, 0].copy()
+        markov = []
+        m = None
+        for k in range(1, Am.shape[0] + _N_MARKOV + 1):
             mk = float(Cm[0] @ v)
-            if abs(mk) > 1e-12 * np.linalg.norm(Cm) * np.linalg.norm(v):
-                break
+            if m is None and abs(mk) <= 1e-12 * np.linalg.norm(Cm) * np.linalg.norm(v) and k <= Am.shape[0]:
+                mk = 0.0
+            elif m is None:
+                m = k
+            markov.append(mk)
             v = Am @ v
-        self.relative_degree = m
-        self.markov = mk
+            if m is not None and k >= m + _N_MARKOV:
+                break
+        self.relative_degree = int(m)
+        self.markov = markov[m - 1]
+        self._markov = np.array(markov)
+        #: Beyond this modulus H is evaluated by its Markov series (exact to rounding, no cancellation).
+        self.series_radius = _SERIES_FACTOR * float(np.max(np.abs(self._diag)))
 
     @property
     def order(self) -> int:
@@ -174,6 +204,29 @@ class DelaySystem:
         return f"DelaySystem(order {self.A.shape[0]}, minimal {self.order}, {self.fixed.size} fixed roots)"
 
     def _solve(self, s: np.ndarray, derivative: bool):
+        far = np.abs(s) > self.series_radius
+        if np.any(far):
+            H = np.empty(s.shape, dtype=complex)
+            dH = np.empty(s.shape, dtype=complex) if derivative else None
+            Hn, dHn = self._solve_schur(s[~far], derivative)
+            H[~far] = Hn
+            z = 1.0 / s[far]
+            M = self._markov
+            acc = np.zeros(z.shape, dtype=complex)
+            for mk in M[::-1]:  # sum_k M_k z^k, Horner
+                acc = (acc + mk) * z
+            H[far] = acc
+            if derivative:
+                dH[~far] = dHn
+                k = np.arange(1, M.size + 1)
+                acc = np.zeros(z.shape, dtype=complex)
+                for kk, mk in zip(k[::-1], M[::-1]):  # d/ds sum M_k s^-k = -sum k M_k z^(k+1)
+                    acc = (acc + kk * mk) * z
+                dH[far] = -acc * z
+            return H, dH
+        return self._solve_schur(s, derivative)
+
+    def _solve_schur(self, s: np.ndarray, derivative: bool):
         T, d = self._T, self._diag
         n = d.size
         X = np.empty((n,) + s.shape, dtype=complex)
@@ -300,7 +353,7 @@ _CHEB_CACHE: dict[int, np.ndarray] = {}
 #: Trusted radius of the order-N discretisation: ``|lambda| tau <= N - _TRUST_MARGIN``.
 _TRUST_MARGIN = 10
 _ORDER_EXTRA = 12
-_ORDER_MAX = 600
+_ORDER_MAX = 1000
 
 
 def chebyshev_order(system, gain: float, delay: float) -> int:
@@ -492,6 +545,11 @@ def rightmost_roots(system, gain: float, delay: float, n: int = 10, order: int |
                 break
             N = int(min(_ORDER_MAX, max(math.ceil(1.5 * N), math.ceil(reach) + _TRUST_MARGIN + 2)))
         used = N
+        need = math.ceil(1.05 * sys_.crossover_bound(gain) * delay) + _ORDER_EXTRA
+        if auto and N >= _ORDER_MAX and (need > N or found.size < n):
+            warnings.warn(f"rightmost_roots: the Chebyshev order reached its maximum {_ORDER_MAX}; roots beyond "
+                          f"|s| = {(N - _TRUST_MARGIN) / delay:.4g} rad/s are not computed and unstable_count may be "
+                          f"low (G = {gain:g}, tau = {delay:g} s)", RuntimeWarning, stacklevel=2)
     k = min(n, found.size)
     if 0 < k < found.size and found[k - 1].imag > 0 and np.isclose(found[k].conj(), found[k - 1]):
         k += 1

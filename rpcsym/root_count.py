@@ -176,6 +176,7 @@ def _grid(sys_: DelaySystem, n_base: int = 3000) -> np.ndarray:
     zeros = _zeros(sys_)
     scale = max(1.0, float(np.max(np.abs(sys_.poles))))
     zeros = zeros[np.abs(zeros) > 1e-6 * scale]  # zeros at the origin show up as tiny noise
+    zeros = zeros[np.abs(zeros) < 1e4 * scale]   # numerically infinite zeros of the pencil
     pm = np.abs(sys_.poles)
     pm = pm[pm > 1e-6 * scale]
     feats = np.concatenate([sys_.poles, zeros])
