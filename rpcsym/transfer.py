@@ -3,8 +3,8 @@
 The transfer matrix ``H(s) = C (sI - A)^-1 B + D`` is evaluated as follows: once per system,
 ``A = Z T Z^H`` (complex Schur form, ``T`` upper triangular, ``Z`` unitary), ``B~ = Z^H B``,
 ``C~ = C Z``; then for all frequencies at once ``(sI - T) X = B~`` is solved by back-substitution,
-``X_i = (B~_i + sum_{j>i} T_ij X_j) / (s - T_ii)``, over the
-``n`` states, each step a vector operation over the frequencies, and ``H = C~ X + D``.
+``X_i = (B~_i + sum_{j>i} T_ij X_j) / (s - T_ii)``, over the ``n`` states, each step a vector operation
+over the frequencies (in blocks of a few thousand), and ``H = C~ X + D``.
 
 This is exact for any ``A`` (repeated or defective eigenvalues included), unlike a modal (partial
 fraction) evaluation, and it costs ``O(n^2)`` per frequency instead of the ``O(n^3)`` of a dense solve.
@@ -17,7 +17,7 @@ import scipy.linalg
 __all__ = ["StateSpaceResponse", "vehicle_response", "as_complex_frequencies"]
 
 #: Frequencies per block of the back-substitution (keeps the working set of a 15-state system in cache).
-_CHUNK = 16384
+_CHUNK = 4096
 
 
 def as_complex_frequencies(s, name: str = "s") -> np.ndarray:
@@ -134,20 +134,22 @@ class StateSpaceResponse:
         return out.reshape(self.shape + s.shape)
 
     def _evaluate(self, s: np.ndarray) -> np.ndarray:
-        """Back-substitution ``X_i = (B~_i + T[i, i+1:] X[i+1:]) / (s - T_ii)`` for a 1-D block of ``s``."""
+        """Back-substitution for a 1-D block of ``s``, column by column.
+
+        ``R = B~``; for ``i = n-1, ..., 0``: ``X_i = R_i / (s - T_ii)``, then ``R_j += T_ji X_i`` for ``j < i``.
+        Only numpy ufuncs and ``einsum`` (no BLAS call): a threaded BLAS on busy cores slows these thin
+        products down by orders of magnitude.
+        """
         T, Bt, diag = self._T, self._Bt, self._diag
         n, m = Bt.shape
         k = s.size
-        X = np.empty((n, m * k), dtype=complex)  # row i: state i, the inputs one after the other
+        st = np.tile(s, m) if m > 1 else s
+        R = np.repeat(Bt, k, axis=1)  # row i: state i, the inputs one after the other
         for i in range(n - 1, -1, -1):
-            xi = X[i].reshape(m, k)
-            if i < n - 1:
-                xi[...] = (T[i, i + 1:] @ X[i + 1:]).reshape(m, k)
-                xi += Bt[i][:, None]
-            else:
-                xi[...] = Bt[i][:, None]
-            xi /= s - diag[i]
-        H = (self._Ct @ X).reshape(-1, m, k)
+            R[i] /= st - diag[i]
+            if i:
+                R[:i] += T[:i, i, None] * R[i]
+        H = np.einsum("pn,nk->pk", self._Ct, R).reshape(-1, m, k)
         H += self._D[:, :, None]
         return H
 
