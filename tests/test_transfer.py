@@ -113,3 +113,17 @@ def test_siso_and_errors():
         StateSpaceResponse(np.eye(3), np.ones((3, 1)), np.ones((1, 3)), np.ones((2, 2)))
     with pytest.raises(ValueError, match="non-finite"):
         StateSpaceResponse([[np.inf]], [[1.0]], [[1.0]])
+
+
+def test_mimo_random_system_and_block_boundaries():
+    """3 outputs, 2 inputs, complex A; more frequencies than one evaluation block."""
+    rng = np.random.default_rng(7)
+    n = 9
+    A = rng.normal(size=(n, n)) + 1j * rng.normal(size=(n, n)) - 4 * np.eye(n)
+    B = rng.normal(size=(n, 2))
+    C = rng.normal(size=(3, n))
+    D = rng.normal(size=(3, 2))
+    s = 1j * np.geomspace(0.01, 100, 9001) + 0.1
+    H = StateSpaceResponse(A, B, C, D)(s)
+    assert H.shape == (3, 2, s.size)
+    np.testing.assert_allclose(H, dense_response(A, B, C, D, s), rtol=1e-10, atol=1e-13)
