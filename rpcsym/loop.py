@@ -176,7 +176,8 @@ def loop(vehicle, pilot: Pilot, cxy: float = 0.0, g1c: float | None = None, g1s:
     Examples
     --------
     >>> import rpcsym
-    >>> L = rpcsym.loop(rpcsym.Rotorcraft(), rpcsym.pilot(1))
+    >>> from rpcsym.analysis import loop, pilot
+    >>> L = loop(rpcsym.Rotorcraft(), pilot(1))
     >>> L.response(2j * 3.1416 * 2.2).shape
     ()
     """
