@@ -88,6 +88,13 @@ class Loop:
         s = as_complex_frequencies(s)
         return -self.pilot.response(s) * self._vehicle_eval.siso(s) / G_ACCEL
 
+    def derivative(self, s) -> np.ndarray:
+        """``dH_nom/ds`` at complex ``s`` (rad/s); e.g. ``d arg H_nom(jw)/dw = Re(H'(jw) / H(jw))``."""
+        s = as_complex_frequencies(s)
+        hv = self._vehicle_eval.siso(s)
+        dhv = self._vehicle_eval.derivative(s)[0, 0]
+        return -(self.pilot.derivative(s) * hv + self.pilot.response(s) * dhv) / G_ACCEL
+
     def frequency_response(self, w_rad_s, delay: float = 0.0) -> np.ndarray:
         """``H_nom(jw) exp(-j w delay)`` at real angular frequencies.
 

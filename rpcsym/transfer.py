@@ -123,6 +123,13 @@ class StateSpaceResponse:
         ndarray, complex, shape ``(p, m) + s.shape``
             ``H(s)``; ``inf``/``nan`` where ``s`` is an eigenvalue of ``A``.
         """
+        return self._blocks(s, derivative=False)
+
+    def derivative(self, s) -> np.ndarray:
+        """``dH/ds = -C (sI - A)^-2 B`` at ``s`` (two back-substitutions); shape ``(p, m) + s.shape``."""
+        return self._blocks(s, derivative=True)
+
+    def _blocks(self, s, derivative: bool) -> np.ndarray:
         s = as_complex_frequencies(s)
         flat = s.reshape(-1)
         p, m = self.shape
@@ -130,27 +137,35 @@ class StateSpaceResponse:
         step = max(1, _CHUNK // m)
         with np.errstate(divide="ignore", invalid="ignore"):
             for start in range(0, flat.size, step):
-                out[:, :, start:start + step] = self._evaluate(flat[start:start + step])
+                out[:, :, start:start + step] = self._evaluate(flat[start:start + step], derivative)
         return out.reshape(self.shape + s.shape)
 
-    def _evaluate(self, s: np.ndarray) -> np.ndarray:
-        """Back-substitution for a 1-D block of ``s``, column by column.
+    def _solve(self, st: np.ndarray, R: np.ndarray) -> np.ndarray:
+        """In place: ``R <- (sI - T)^-1 R``, column by column.
 
-        ``R = B~``; for ``i = n-1, ..., 0``: ``X_i = R_i / (s - T_ii)``, then ``R_j += T_ji X_i`` for ``j < i``.
-        Only numpy ufuncs and ``einsum`` (no BLAS call): a threaded BLAS on busy cores slows these thin
-        products down by orders of magnitude.
+        For ``i = n-1, ..., 0``: ``X_i = R_i / (s - T_ii)``, then ``R_j += T_ji X_i`` for ``j < i``. Only numpy
+        ufuncs (no BLAS call): a threaded BLAS on busy cores slows these thin products down by orders of
+        magnitude.
         """
-        T, Bt, diag = self._T, self._Bt, self._diag
-        n, m = Bt.shape
-        k = s.size
-        st = np.tile(s, m) if m > 1 else s
-        R = np.repeat(Bt, k, axis=1)  # row i: state i, the inputs one after the other
-        for i in range(n - 1, -1, -1):
+        T, diag = self._T, self._diag
+        for i in range(T.shape[0] - 1, -1, -1):
             R[i] /= st - diag[i]
             if i:
                 R[:i] += T[:i, i, None] * R[i]
+        return R
+
+    def _evaluate(self, s: np.ndarray, derivative: bool = False) -> np.ndarray:
+        """``H(s)`` (or ``dH/ds``) for a 1-D block of ``s``, shape ``(p, m, s.size)``."""
+        Bt = self._Bt
+        m = Bt.shape[1]
+        k = s.size
+        st = np.tile(s, m) if m > 1 else s
+        R = self._solve(st, np.repeat(Bt, k, axis=1))  # row i: state i, the inputs one after the other
+        if derivative:
+            R = -self._solve(st, R)
         H = np.einsum("pn,nk->pk", self._Ct, R).reshape(-1, m, k)
-        H += self._D[:, :, None]
+        if not derivative:
+            H += self._D[:, :, None]
         return H
 
     def siso(self, s) -> np.ndarray:

@@ -127,3 +127,27 @@ def test_mimo_random_system_and_block_boundaries():
     H = StateSpaceResponse(A, B, C, D)(s)
     assert H.shape == (3, 2, s.size)
     np.testing.assert_allclose(H, dense_response(A, B, C, D, s), rtol=1e-10, atol=1e-13)
+
+
+def test_derivative_closed_form_and_finite_difference():
+    """dH/ds of a defective system in closed form, and of the vehicle and loop by central differences."""
+    a = 1.5
+    A = np.array([[-a, 1.0], [0.0, -a]])
+    B = np.array([[0.0], [1.0]])
+    C = np.array([[1.0, 0.0]])
+    s = 1j * np.geomspace(0.1, 100, 50) - 0.2
+    h = StateSpaceResponse(A, B, C, [[0.3]])
+    np.testing.assert_allclose(h.siso(s), 1 / (s + a) ** 2 + 0.3, rtol=1e-13)
+    np.testing.assert_allclose(h.derivative(s)[0, 0], -2 / (s + a) ** 3, rtol=1e-12)
+
+    from rpcsym.loop import loop
+    from rpcsym.pilot import pilot
+
+    L = loop(rpcsym.Rotorcraft(), pilot(1), cxy=0.2)
+    A, B, C, D = rpcsym.Rotorcraft().state_space()
+    hv = StateSpaceResponse(A, B, C, D)
+    s = 1j * W[::50]
+    eps = 1e-5 * np.abs(s)
+    for f, df in ((hv, hv.derivative), (L.response, L.derivative), (pilot(2).response, pilot(2).derivative)):
+        fd = (f(s + eps) - f(s - eps)) / (2 * eps)
+        np.testing.assert_allclose(df(s), fd, rtol=1e-6, atol=1e-9 * np.abs(fd).max())
