@@ -47,23 +47,30 @@ def average_over_azimuth(expr):
     return sum(expr.subs(psi, v) for v in _SAMPLES) / len(_SAMPLES)
 
 
-def coleman_matrix(psi_values, n_blades: int) -> np.ndarray:
-    """Numeric transform: rows blade k, columns (cos psi_k, sin psi_k) (cyclic part only).
+def coleman_matrix(psi_value, n_blades: int, lib=np):
+    """Cyclic part of the transform: rows blade k, columns (cos psi_k, sin psi_k).
+
+    One code path for both uses: ``lib=numpy`` (default) gives an ndarray, ``lib=sympy`` a Matrix.
 
     Parameters
     ----------
-    psi_values : float
+    psi_value : float or sympy expression
         Azimuth of blade 1 (rad).
     n_blades : int
         Number of blades, >= 3.
+    lib : module
+        ``numpy`` or ``sympy``.
     """
     if n_blades < 3:
         raise ValueError(f"n_blades must be >= 3 for the cyclic multiblade transform, got {n_blades}")
-    k = np.arange(n_blades)
-    psik = psi_values + 2 * np.pi * k / n_blades
-    return np.stack([np.cos(psik), np.sin(psik)], axis=1)
+    rows = []
+    for k in range(n_blades):
+        psik = psi_value + 2 * lib.pi * k / n_blades
+        rows.append([lib.cos(psik), lib.sin(psik)])
+    return sp.Matrix(rows) if lib is sp else np.array(rows, dtype=float)
 
 
-def coleman_inverse(psi_values, n_blades: int) -> np.ndarray:
-    """Numeric inverse for the cyclic components: (2/N) sum_k x_k (cos psi_k, sin psi_k)."""
-    return 2.0 / n_blades * coleman_matrix(psi_values, n_blades).T
+def coleman_inverse(psi_value, n_blades: int, lib=np):
+    """Inverse for the cyclic components: (2/N) sum_k x_k (cos psi_k, sin psi_k)."""
+    T = coleman_matrix(psi_value, n_blades, lib)
+    return (T.T * sp.Rational(2, n_blades)) if lib is sp else 2.0 / n_blades * T.T

@@ -2,10 +2,20 @@
 
 The runtime needs numpy, scipy and matplotlib only; the symbolic derivation lives in ``derive/`` and
 its output in ``rpcsym.generated``.
+
+Main entry points: :class:`Params` / :func:`bo105` (data), :class:`Rotorcraft` (the 6-DOF model,
+``.modes()``, ``.state_space()``), :func:`pilot`, :func:`loop`, :func:`stability_map`,
+:func:`bode_response`, :func:`nyquist_response`, :mod:`rpcsym.trim` (``rpcsym.trim(params)`` or
+:func:`apply_trim`), :mod:`rpcsym.studies`, :mod:`rpcsym.calibrate`.
 """
+from . import trim
+from .analysis import *  # noqa: F401,F403
+from .analysis import __all__ as _analysis_all
 from .params import Params, bo105
 from .rotorcraft import INPUTS, STATES, Rotorcraft
+from .trim import TrimResult, apply_trim
 
 __version__ = "0.1.0"
 
-__all__ = ["Params", "bo105", "Rotorcraft", "STATES", "INPUTS", "__version__"]
+__all__ = ["Params", "bo105", "Rotorcraft", "STATES", "INPUTS", "trim", "TrimResult", "apply_trim",
+           "__version__", *_analysis_all]

@@ -25,6 +25,29 @@ def generated_module(residualize: bool) -> ModuleType:
     return importlib.import_module("rpcsym.generated." + ("residualized" if residualize else "rigid"))
 
 
+def check_blade_geometry(params: Params) -> None:
+    """Consistency of the uniform-blade mass model with the lag hinge (see ``docs/model.md``).
+
+    The blade mass is uniform from r0 to R with ``m_b (R^2 + R r0 + r0^2)/3 = I_beta``; r0 must be real,
+    non-negative within 1 % of R, and inboard of the lag hinge.
+
+    Raises
+    ------
+    ValueError
+        Naming the parameters and the allowed range.
+    """
+    m, R, inertia = params.blade_mass, params.radius, params.blade_flap_inertia
+    disc = 12 * inertia / m - 3 * R**2
+    lo, hi = 0.99 * m * R**2 / 3, m * R**2
+    if disc < 0 or not (lo <= inertia < hi):
+        raise ValueError(f"blade_flap_inertia {inertia:g} kg m^2 is inconsistent with blade_mass {m:g} kg and "
+                         f"radius {R:g} m: allowed [{lo:.4g}, {hi:.4g}) (uniform blade from r0 to R)")
+    r0 = (-R + np.sqrt(disc)) / 2
+    if r0 >= params.lag_hinge_offset * R:
+        raise ValueError(f"lag_hinge_offset {params.lag_hinge_offset:g} must exceed the blade root "
+                         f"r0/R = {r0 / R:.4g} implied by blade_mass and blade_flap_inertia")
+
+
 class Rotorcraft:
     """The linear 6-DOF air-resonance model of a helicopter in hover.
 
@@ -47,6 +70,7 @@ class Rotorcraft:
             params = bo105()
         if not isinstance(params, Params):
             raise TypeError(f"params must be rpcsym.Params, not {type(params).__name__}")
+        check_blade_geometry(params)
         self.params = params
         self.residualize = bool(residualize)
         self._module = generated_module(self.residualize)

@@ -1,0 +1,109 @@
+"""Physical limits with known closed forms, on the generated code (no sympy needed)."""
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+import rpcsym
+from rpcsym.generated import residualized, rigid
+
+MODULES = {"rigid": rigid, "residualized": residualized}
+
+
+def conservative(**changes):
+    """No aerodynamics and no damping."""
+    return rpcsym.bo105().replace(lock_number=0.0, lag_damping=0.0, lag_structural_damping=0.0, **changes)
+
+
+def eig_rad_s(M, C, K, omega):
+    n = M.shape[0]
+    A = np.zeros((2 * n, 2 * n))
+    A[:n, n:] = np.eye(n)
+    A[n:, :n] = -omega**2 * np.linalg.solve(M, K)
+    A[n:, n:] = -omega * np.linalg.solve(M, C)
+    return np.linalg.eigvals(A)
+
+
+@pytest.mark.parametrize("variant", ["rigid", "residualized"])
+def test_conservative_structure(variant):
+    M, C, K, B, D = MODULES[variant].matrices(conservative().matrix_vector())
+    for name, X in (("M", M), ("K", K)):
+        np.testing.assert_allclose(X, X.T, atol=1e-12 * np.abs(X).max(), err_msg=f"{name} not symmetric")
+    np.testing.assert_allclose(C, -C.T, atol=1e-12 * np.abs(C).max(), err_msg="C not skew-symmetric")
+
+
+@pytest.mark.parametrize("variant", ["rigid", "residualized"])
+def test_conservative_spectrum_symmetric_about_imaginary_axis(variant):
+    p = conservative()
+    lam = eig_rad_s(*MODULES[variant].matrices(p.matrix_vector())[:3], p.omega)
+    scale = np.abs(lam).max()
+    lam = lam[np.abs(lam) > 1e-7 * scale]
+    # every root has its mirror -conj(lambda)
+    for x in lam:
+        assert np.min(np.abs(lam + np.conj(x))) < 1e-9 * scale
+
+
+def test_conservative_fixed_body_roots_are_imaginary():
+    p = conservative()
+    M, C, K, B, D = rigid.matrices(p.matrix_vector())
+    lam = eig_rad_s(M[:4, :4], C[:4, :4], K[:4, :4], p.omega)
+    assert np.abs(lam.real).max() < 1e-9 * np.abs(lam).max()
+
+
+def test_cyclic_roots_at_one_minus_and_plus_nu():
+    """beta0 = 0, no aerodynamics, very heavy airframe: |1 - nu| and 1 + nu per rev for flap and lag."""
+    p = conservative(beta0=0.0, ixx=1e12, iyy=1e12)
+    M, C, K, B, D = rigid.matrices(p.matrix_vector())
+    expected = np.sort([abs(1 - p.nu_beta), 1 + p.nu_beta, abs(1 - p.nu_zeta), 1 + p.nu_zeta])
+    lam = eig_rad_s(M, C, K, p.omega)
+    freqs = np.sort(np.abs(lam.imag[lam.imag > 1e-6])) / p.omega
+    np.testing.assert_allclose(freqs, expected, rtol=1e-7)  # airframe 1e9 times heavier than nominal
+    lam = eig_rad_s(M[:4, :4], C[:4, :4], K[:4, :4], p.omega)  # airframe held exactly
+    freqs = np.sort(np.abs(lam.imag[lam.imag > 1e-6])) / p.omega
+    np.testing.assert_allclose(freqs, expected, rtol=1e-13)
+
+
+def test_isolated_flapping_blade_closed_form():
+    """Centre-spring blade, body fixed, no coning, no trim loads: beta'' + (gamma/8) beta' + nu^2 beta = 0.
+
+    Rotating-frame roots -gamma/16 +- i sqrt(nu^2 - (gamma/16)^2) per rev; in the fixed frame the cyclic
+    roots are shifted by +-1 per rev in frequency.
+    """
+    p = rpcsym.bo105().replace(beta0=0.0, theta0=0.0, inflow=0.0, profile_drag=0.0, twist=0.0)
+    M, C, K, B, D = rigid.matrices(p.matrix_vector())
+    lam = eig_rad_s(M[:2, :2], C[:2, :2], K[:2, :2], p.omega) / p.omega
+    g = p.lock_number
+    wr = np.sqrt(p.nu_beta**2 - (g / 16) ** 2)
+    expected = np.array([complex(-g / 16, s * (wr + d)) for s in (1, -1) for d in (1, -1)])
+    for x in expected:
+        assert np.min(np.abs(lam - x)) < 1e-10
+
+
+def test_residualised_tends_to_rigid_for_stiff_chain():
+    p = rpcsym.bo105().replace(nu_theta=1e5, k_pbeta=0.1, k_pzeta=-0.2)
+    for a, b in zip(residualized.matrices(p.matrix_vector()), rigid.matrices(p.matrix_vector())):
+        np.testing.assert_allclose(a, b, rtol=1e-6, atol=1e-8)
+
+
+def test_seat_output_row():
+    p = rpcsym.bo105()
+    D = rigid.matrices(p.matrix_vector())[4]
+    expected = np.zeros((1, 6))
+    expected[0, 4] = p.seat_height / p.radius
+    np.testing.assert_allclose(D, expected, atol=1e-15)
+
+
+def test_no_attitude_stiffness_in_hover():
+    """Hover, no airframe aerodynamics: the airframe angles themselves meet no stiffness."""
+    K = residualized.matrices(rpcsym.bo105().matrix_vector())[2]
+    np.testing.assert_allclose(K[:, 4:], 0.0, atol=1e-14)
+
+
+def test_cyclic_pitch_drives_flap_as_in_hover_theory():
+    """Rigid chain, body fixed, nu = 1 limit: steady theta_1c gives beta_1s = theta_1c (disc follows pitch 90 deg
+    later, counter-clockwise rotor: right roll needs theta_1c < 0)."""
+    p = rpcsym.bo105().replace(nu_beta=1.0, beta0=0.0, theta0=0.0, inflow=0.0, profile_drag=0.0, twist=0.0,
+                               ixx=1e12, iyy=1e12)
+    M, C, K, B, D = rigid.matrices(p.matrix_vector())
+    q = np.linalg.solve(K[:4, :4] + 1e-30, B[:4, 0])
+    np.testing.assert_allclose(q[:2], [0.0, 1.0], atol=1e-12)
