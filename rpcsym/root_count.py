@@ -368,7 +368,8 @@ class DDecomposition:
             jumps = list(-2 * np.sign((dH / H).real))  # Re ds/dG ~ (0 - phi')
         # w = 0: a real root crosses s = 0 at G = -1/H(0) when H(0) < 0
         H0 = complex(sys_.response(np.array(0j)))
-        if np.isfinite(H0) and H0.real < 0 and abs(H0.imag) <= 1e-12 * abs(H0) and np.min(np.abs(sys_.poles)) > 0:
+        at_origin = np.min(np.abs(sys_.poles)) <= UNSTABLE_ATOL  # a pole at s = 0: H(0) infinite, no crossing
+        if np.isfinite(H0) and H0.real < 0 and abs(H0.imag) <= 1e-12 * abs(H0) and not at_origin:
             H, dH = sys_.response_and_derivative(np.array(0j))
             gains.append(-1.0 / H0.real)
             jumps.append(-float(np.sign((complex(dH) / complex(H)).real)))
@@ -380,7 +381,10 @@ class DDecomposition:
         if gains.size == 0:
             reps = [1.0]
         else:
-            reps = [0.5 * gains[0]] + list(np.sqrt(gains[:-1] * gains[1:])) + [2.0 * gains[-1]]
+            # one gain inside each interval, not too close to its lower end: a root leaving a marginal open-loop
+            # pole moves in proportion to G and must clear UNSTABLE_ATOL
+            reps = ([0.5 * gains[0]] + list(np.maximum(np.sqrt(gains[:-1] * gains[1:]), gains[1:] / 20.0))
+                    + [2.0 * gains[-1]])
         counts = []
         for g in reps:
             ev = np.linalg.eigvals(sys_.Am - g * (sys_.Bm @ sys_.Cm))
