@@ -369,10 +369,13 @@ class DDecomposition:
         # w = 0: a real root crosses s = 0 at G = -1/H(0) when H(0) < 0
         H0 = complex(sys_.response(np.array(0j)))
         at_origin = np.min(np.abs(sys_.poles)) <= UNSTABLE_ATOL  # a pole at s = 0: H(0) infinite, no crossing
-        if np.isfinite(H0) and H0.real < 0 and abs(H0.imag) <= 1e-12 * abs(H0) and not at_origin:
+        if np.isfinite(H0) and H0.real < 0 and abs(H0.imag) <= 1e-8 * abs(H0) and not at_origin:
             H, dH = sys_.response_and_derivative(np.array(0j))
-            gains.append(-1.0 / H0.real)
-            jumps.append(-float(np.sign((complex(dH) / complex(H)).real)))
+            g0 = -1.0 / H0.real
+            # the phase is near pi at the low end of the grid then: drop a crossover there (the same event)
+            keep = [i for i, g in enumerate(gains) if abs(g - g0) > 1e-6 * g0]
+            gains = [gains[i] for i in keep] + [g0]
+            jumps = [jumps[i] for i in keep] + [-float(np.sign((complex(dH) / complex(H)).real))]
         gains = np.array(gains, dtype=float)
         jumps = np.array(jumps, dtype=float)
         order = np.argsort(gains)
