@@ -77,6 +77,9 @@ class Rotorcraft:
         M, C, K, B, D = self._module.matrices(params.matrix_vector())
         self.M, self.C, self.K, self.B, self.D = M, C, K, B, D
 
+    def __reduce__(self):
+        return (Rotorcraft, (self.params, self.residualize))
+
     def __repr__(self) -> str:
         kind = "residualized" if self.residualize else "rigid"
         return f"Rotorcraft({kind}, omega={self.params.omega:g} rad/s)"
