@@ -162,3 +162,38 @@ def test_branch_crossings_follow_the_map_geometry(real_loop):
         assert np.all(d.sign_delay[clear] == np.sign(dG[clear]))
         clear = np.abs(dtau) > 1e-3 * np.maximum(tau[ok], 1e-3) / w
         assert np.all(d.sign_gain[clear] == -np.sign(dtau[clear]))
+
+
+def _random_system(rng):
+    poles = []
+    n = int(rng.integers(2, 8))
+    while len(poles) < n:
+        if rng.random() < 0.6 and len(poles) < n - 1:
+            w = np.exp(rng.uniform(np.log(0.5), np.log(80)))
+            z = np.exp(rng.uniform(np.log(0.003), np.log(0.5))) * (1 if rng.random() < 0.85 else -0.3)
+            p = complex(-z * w, w * np.sqrt(1 - min(z * z, 0.99)))
+            poles += [p, p.conjugate()]
+        else:
+            poles.append(complex(-np.exp(rng.uniform(-1, 3)) * (1 if rng.random() < 0.9 else -0.2), 0))
+    if rng.random() < 0.3:
+        poles.append(0j)  # an observable integrator
+    den = np.real(np.poly(poles))
+    num = rng.normal(size=int(rng.integers(0, len(poles))) + 1)
+    return tf(num, den)
+
+
+def test_counts_agree_on_random_systems():
+    """Random strictly proper loops (lightly damped, unstable, integrating): crossing rule = spectral count."""
+    import warnings
+
+    rng = np.random.default_rng(2024)
+    for _ in range(10):
+        S = _random_system(rng)
+        with warnings.catch_warnings():
+            warnings.simplefilter("error")  # no missed crossover
+            dd = d_decomposition(S)
+        h_max = np.exp(dd.logmag.max())
+        tau = rng.uniform(0.0, 2.0, 8)
+        G = np.exp(rng.uniform(np.log(0.05), np.log(20.0), 8)) / h_max
+        spectral = [rightmost_roots(S, g, t, n=2).unstable_count for t, g in zip(tau, G)]
+        np.testing.assert_array_equal(unstable_count(S, tau, G), spectral)
