@@ -28,12 +28,17 @@ Method
    ``s + a + G e^{-s tau} = 0``), and the inaccurate eigenvalues lie far to the left. The default order is
    ``N = ceil(rho tau) + 12``, with ``rho = 1.05 max(|open-loop poles|, w_c)`` and ``w_c`` the highest
    frequency where ``G |H(jw)| >= 1`` (a root with ``Re s >= 0`` needs ``G |H(s)| >= 1``): every unstable
-   root and every root near an open-loop pole is inside the trusted disc ``|s| <= (N - 10) / tau``. If one
-   of the ``n`` rightmost roots falls outside the disc, ``N`` is raised and the eigenvalues recomputed.
+   root and every root near an open-loop pole is inside the trusted disc ``|s| <= (N - 10) / tau``.
+   Eigenvalues outside the disc are discarded (the generic n (N + 1) method has spurious ones just outside
+   it too). If one of the ``n`` rightmost roots falls outside the disc, ``N`` is raised (x1.5 or to what
+   they need) and the eigenvalues recomputed; ``N`` is capped at 1000 with a ``RuntimeWarning``.
 3. **Newton polish.** Each trusted eigenvalue with ``Im >= 0`` is refined by Newton's method on
    ``f(s) = 1 + G e^{-s tau} H(s)``, ``f'(s) = G e^{-s tau} (H'(s) - tau H(s))``, with ``H`` and
-   ``H' = -C (sI - A)^-2 B`` evaluated exactly by back-substitution on the complex Schur form; the conjugates
-   are mirrored, duplicates merged. The result is accurate to about 1e-12 relative.
+   ``H' = -C (sI - A)^-2 B`` evaluated by back-substitution on the complex Schur form of the balanced
+   minimal realisation, or by the Markov series ``sum_k C A^(k-1) B s^-k`` beyond 8 times the largest pole
+   modulus (no cancellation at high frequency); the conjugates are mirrored, duplicates merged. The result
+   is accurate to about 1e-12 relative (a start where Newton fails keeps its discretised value and is
+   counted in :attr:`DelayRoots.unpolished`).
 
 For ``tau = 0`` the roots are the eigenvalues of ``A - G B C`` (no discretisation).
 """
