@@ -25,7 +25,7 @@ Method
    its eigenvalue ``lambda`` is exact up to the error of the collocation polynomial ``p`` (``p' = lambda p``
    at the ``N`` nodes, ``p(0) = 1``) as an approximation of ``exp(lambda theta)``.
 2. **Order.** That error is below ~1e-8 for ``|lambda| tau <= N - 10`` (measured on the Lambert-W oracle
-   ``s + a + G e^{-s tau} = 0``), and the inaccurate eigenvalues lie far to the left. The default order is
+   ``s + a + G e^{-s tau} = 0``); the inaccurate eigenvalues lie outside that disc. The default order is
    ``N = ceil(rho tau) + 12``, with ``rho = 1.05 max(|open-loop poles|, w_c)`` and ``w_c`` the highest
    frequency where ``G |H(jw)| >= 1`` (a root with ``Re s >= 0`` needs ``G |H(s)| >= 1``): every unstable
    root and every root near an open-loop pole is inside the trusted disc ``|s| <= (N - 10) / tau``.
