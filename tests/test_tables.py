@@ -1,0 +1,84 @@
+"""The nominal BO105 against the paper: Table 3 (residualised pitch, the calibrated model) and Table 2
+(rigid control chain, same data, no refit: the validation of the residualisation).
+
+Tolerances (issue 4): each frequency within 2 %, lag regressive damping within 0.3 percentage points,
+other dampings within 10 % relative, real roots within 5 %. A tolerance no physically plausible
+calibration reaches is not loosened: the entry is marked xfail(strict=True) with the measured residual
+(docs/model.md, "Agreement with Tables 2 and 3", says why).
+"""
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+import rpcsym
+from rpcsym.reference import table
+
+#: entries the model does not reach, with the residual measured on the calibrated data file
+KNOWN_MISSES = {
+    (3, "pitch_subsidence", "real"): "ours -4.23 vs -3.28 rad/s (+29 %): the paper's residualisation slows the "
+                                     "pitch subsidence by 24 %; our static pitch moments leave it unchanged",
+    (3, "flap_regressive", "freq"): "ours 1.236 vs 1.307 Hz (-5.4 %)",
+    (3, "lag_progressive", "damping"): "ours 0.68 % vs 1.20 % (-43 %)",
+    (3, "flap_progressive", "freq"): "ours 14.49 vs 14.04 Hz (+3.2 %): the paper's residualisation lowers it 3.3 %, "
+                                     "ours 0.6 %",
+    (2, "lag_regressive", "damping"): "ours 3.32 % vs 4.27 % (-0.95 points)",
+    (2, "lag_progressive", "damping"): "ours 0.79 % vs 1.43 % (-45 %)",
+}
+
+
+def _cases():
+    for tab in (3, 2):
+        for name, ref in table(tab == 3).items():
+            kinds = ("real",) if ref.freq_hz is None else ("freq", "damping")
+            for kind in kinds:
+                marks = []
+                if (tab, name, kind) in KNOWN_MISSES:
+                    marks = [pytest.mark.xfail(strict=True, reason=KNOWN_MISSES[(tab, name, kind)])]
+                yield pytest.param(tab, name, kind, id=f"table{tab}-{name}-{kind}", marks=marks)
+
+
+@pytest.fixture(scope="module")
+def modesets():
+    p = rpcsym.bo105()
+    return {3: rpcsym.Rotorcraft(p, residualize=True).modes(), 2: rpcsym.Rotorcraft(p, residualize=False).modes()}
+
+
+@pytest.mark.parametrize("tab,name,kind", list(_cases()))
+def test_mode_against_table(modesets, tab, name, kind):
+    ref = table(tab == 3)[name]
+    mode = modesets[tab].get(name)
+    assert mode is not None, f"no mode named {name}"
+    lam = complex(mode.eigenvalue)
+    if kind == "real":
+        assert abs(lam.imag) == 0.0
+        assert abs(lam.real - ref.real) <= 0.05 * abs(ref.real), f"{lam.real} vs {ref.real}"
+    elif kind == "freq":
+        assert abs(mode.freq_hz - ref.freq_hz) <= 0.02 * ref.freq_hz, f"{mode.freq_hz} vs {ref.freq_hz}"
+    else:
+        if name == "lag_regressive":
+            assert abs(mode.damping - ref.damping) <= 0.003, f"{mode.damping} vs {ref.damping}"
+        else:
+            assert abs(mode.damping - ref.damping) <= 0.10 * ref.damping, f"{mode.damping} vs {ref.damping}"
+
+
+def test_residualisation_lowers_lag_regressive_damping(modesets):
+    """The direction of the Table 2 -> Table 3 step (4.27 % -> 2.19 % in the paper)."""
+    assert modesets[3].by_name("lag_regressive").damping < modesets[2].by_name("lag_regressive").damping - 0.005
+
+
+def test_open_loop_stable(modesets):
+    for ms in modesets.values():
+        assert max(m.eigenvalue.real for m in ms if m.kind != "zero") < 0
+
+
+def test_calibration_reproduces_data_file():
+    """Re-running the calibration from the data file returns the data file's values (re-runnable)."""
+    from rpcsym.calibrate import CALIBRATED, calibrate
+    from rpcsym.trim import apply_trim
+
+    p = rpcsym.bo105()
+    result = calibrate(apply_trim(p))
+    for name, (lo, hi) in CALIBRATED.items():
+        assert lo <= result.values[name] <= hi
+        np.testing.assert_allclose(result.values[name], p[name], rtol=2e-4, atol=1e-6, err_msg=name)
