@@ -63,7 +63,7 @@ def main() -> None:
     A1 = -GAIN * B @ C
     t_peer = best_of(lambda: generic_ig(A, A1, TAU, N), repeat=10)
     ev = generic_ig(A, A1, TAU, N)
-    ev = ev[np.abs(ev) * TAU <= N - 10]
+    ev = ev[(np.abs(ev) * TAU <= N - 10) & (np.abs(ev) > 1e-6)]  # trusted disc; not the fixed roots at 0
     top = ev[np.argsort(-ev.real)][:4]
     diff = max(np.min(np.abs(res.all_roots - s)) / abs(s) for s in top)
     print(f"rightmost_roots (prepared loop)      : {1e3 * t_ours:8.3f} ms   (goal < 20 ms)")
