@@ -1,0 +1,704 @@
+"""Analytic design sensitivities of the modes and of the PAO stability margins.
+
+Everything here is exact to rounding: no finite differences. The ingredients are the generated matrix
+derivatives ``dM/dp, dC/dp, dK/dp, dB/dp, dD/dp`` (:meth:`rpcsym.Rotorcraft.derivatives`), the implicit
+function theorem on the hover trim, on the phase condition of the stability boundary and on the peak of
+``|H_nom|``.
+
+Parameters and how they act
+---------------------------
+Derivatives are per unit of each parameter as listed by ``rpcsym params``.
+
+* *Matrix parameters* (the arguments of the generated code): through ``M, C, K, B, D``; ``omega`` and
+  ``radius`` also act dimensionally (time scaling ``s_psi = s / Omega`` and the output ``y = R D d2q/dt2``).
+  By default the hover trim outputs ``beta0, theta0, inflow, profile_drag`` are held fixed (frozen trim, as
+  ``--set`` and the studies do for every parameter but ``ct_sigma``); with ``retrim=True`` the parameters that
+  enter both the matrices and the trim (``lock_number, nu_beta, twist, lift_slope``) also act through the trim.
+* *Trim parameters* ``ct_sigma, solidity, precone, drag_delta0, drag_delta2`` act through the hover trim only
+  (:mod:`rpcsym.trim`): ``lambda = sqrt(C_T/2)``, ``theta0 = 6 (C_T/sigma)/a + 3 lambda/2``, ``c_d = delta0 +
+  delta2 C_T^2`` explicitly and ``beta0`` by the implicit function theorem on
+  :func:`rpcsym.trim.coning_residual`. The trim Jacobian is taken at the trim solution of the parameter set
+  (:func:`trim_jacobian`); the parameter set should be trimmed (the nominal BO105 is, to 6 digits).
+* *Loop parameters* ``g1c, g1s, cxy``: through the gearing ``[theta_1c, theta_1s] = [G_1C, C_XY G_1S] u``.
+* ``n_blades`` is an integer and is not differentiated.
+
+Formulae (``L(s) = ln H_nom(s)``, subscripts are partial derivatives, ``p`` one parameter)
+-------------------------------------------------------------------------------------------
+Vehicle: ``Z(s) = M (s/Omega)^2 + C s/Omega + K``, ``h(s) = R s^2 D Z^-1 B g`` (g the gearing), so ``dh/dp``
+needs one solve with ``Z`` and one with ``Z^T`` per frequency for all parameters at once; ``H_nom = -H_PP h / g``.
+
+* Critical gain at a fixed delay ``tau``: ``G = exp(-Re L(jw))`` at the critical crossing ``w`` of
+  ``Im L(jw) - w tau = pi (mod 2 pi)``. With ``F_w = Re L_s - tau`` (the slope of the phase condition):
+  ``dw/dp = -Im L_p / F_w`` and ``dG/dp = -G (Re L_p - Im L_s dw/dp)``.
+* Lowest point of the map: ``|H_nom(jw)|`` is stationary (``Im L_s = 0``), so ``dG_min/dp = -G Re L_p``
+  (envelope theorem); the frequency moves by ``dw/dp = -Im L_sp / Re L_ss`` and the delay
+  ``tau = (arg H - pi + 2 pi k)/w`` by ``dtau/dp = (Im L_p + (Re L_s - tau) dw/dp) / w``.
+* Modes: for ``(lambda^2 M + lambda C + K) x = 0`` with the left vector ``y`` (``y^T (...) = 0``),
+  ``dlambda = -y^T (lambda^2 dM + lambda dC + dK) x / (y^T (2 lambda M + C) x)``; in rad/s ``s = Omega lambda``
+  and ``ds = Omega dlambda + lambda dOmega``.
+
+Where the quantity is not differentiable the result says so instead of returning a wrong number: the
+critical crossing switching between two crossings of (nearly) equal gain (``status = "branch_switch"``, the
+one-sided derivatives of every competing crossing are listed), a crossing tangent to the delay
+(``"tangential"``), two (nearly) equal peaks of ``|H_nom|`` (``"peak_switch"``), a peak at the edge of the
+frequency range (``"edge"``), no crossing at the delay (``"none"``).
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from typing import Any, Iterable, Mapping, Sequence
+
+import numpy as np
+import scipy.optimize
+
+from .loop import Loop, loop as make_loop
+from .parameters import MATRIX_PARAMETERS, NAMES, SPEC_BY_NAME, unknown_name_error
+from .params import Params
+from .pilot import G_ACCEL, Pilot, pilot as make_pilot
+from .rotorcraft import Rotorcraft
+
+__all__ = ["Gradient", "gradient", "trim_jacobian", "response_derivatives", "mode_derivatives",
+           "DEFAULT_PARAMETERS", "DEFAULT_DELAY", "TRIM_OUTPUTS", "TRIM_PARAMETERS", "TRIM_AND_MATRIX_PARAMETERS",
+           "LOOP_PARAMETERS"]
+
+#: Parameters written by the hover trim (order of the rows of :func:`trim_jacobian`).
+TRIM_OUTPUTS: tuple[str, ...] = ("beta0", "theta0", "inflow", "profile_drag")
+#: Parameters that act through the hover trim only.
+TRIM_PARAMETERS: tuple[str, ...] = ("ct_sigma", "solidity", "precone", "drag_delta0", "drag_delta2")
+#: Matrix parameters that also enter the trim (through it only with ``retrim=True``).
+TRIM_AND_MATRIX_PARAMETERS: tuple[str, ...] = ("lock_number", "nu_beta", "twist", "lift_slope")
+#: Parameters of the loop gearing.
+LOOP_PARAMETERS: tuple[str, ...] = ("cxy", "g1c", "g1s")
+#: Every parameter differentiated by default (all but the integer ``n_blades``).
+DEFAULT_PARAMETERS: tuple[str, ...] = tuple(n for n in NAMES if n != "n_blades")
+#: Delay of :func:`gradient` when none is given: the added delay of the simulator experiment (MODEL.md §4), s.
+DEFAULT_DELAY: float = 0.1
+
+_TWO_PI = 2.0 * math.pi
+_DEG = math.pi / 180.0
+_MIDX = {n: i for i, n in enumerate(MATRIX_PARAMETERS)}
+
+
+# ----------------------------------------------------------------------------------------------
+# the trim
+
+
+def trim_jacobian(params: Params, names: Sequence[str]) -> np.ndarray:
+    """Derivatives of the hover trim outputs with respect to parameters, by the implicit function theorem.
+
+    Parameters
+    ----------
+    params : Params
+        The trim is solved at ``params.ct_sigma`` (:func:`rpcsym.trim.trim`) and differentiated there.
+    names : sequence of str
+        Parameter names; those that do not enter the trim give zero columns.
+
+    Returns
+    -------
+    ndarray, shape (4, len(names))
+        Rows ``d beta0, d theta0, d inflow, d profile_drag`` (order of :data:`TRIM_OUTPUTS`), per unit of
+        each parameter.
+    """
+    from .trim import trim
+
+    t = trim(params)
+    cts, sig, a = t.ct_sigma, params.solidity, params.lift_slope
+    ct, lam, th, b = t.ct, t.inflow, t.theta0, t.beta0
+    gam, nb, tw, pc = params.lock_number, params.nu_beta, params.twist, params.precone
+    d2 = params.drag_delta2
+    # explicit part: d(inflow, theta0, profile_drag)/d(name)
+    dlam = {"ct_sigma": sig / (4 * lam), "solidity": cts / (4 * lam)}
+    dth = {"ct_sigma": 6 / a + 1.5 * dlam["ct_sigma"], "solidity": 1.5 * dlam["solidity"], "lift_slope": -6 * cts / a**2}
+    dcd = {"ct_sigma": 2 * d2 * ct * sig, "solidity": 2 * d2 * ct * cts, "drag_delta0": 1.0, "drag_delta2": ct**2}
+    # coning residual R(beta0, theta0, lambda; p) = sin b cos b + (nb^2 - 1)(b - pc) - (gam/2) cos^2 b A
+    A = th / 4 + tw / 80 - lam / 3
+    c2 = math.cos(b) ** 2
+    R_b = math.cos(2 * b) + (nb**2 - 1) + 0.5 * gam * math.sin(2 * b) * A
+    R_th = -0.5 * gam * c2 / 4
+    R_lam = 0.5 * gam * c2 / 3
+    R_direct = {"lock_number": -0.5 * c2 * A, "nu_beta": 2 * nb * (b - pc), "precone": -(nb**2 - 1),
+                "twist": -0.5 * gam * c2 / 80}
+    out = np.zeros((4, len(names)))
+    for j, n in enumerate(names):
+        dl, dt = dlam.get(n, 0.0), dth.get(n, 0.0)
+        dR = R_th * dt + R_lam * dl + R_direct.get(n, 0.0)
+        out[:, j] = (-dR / R_b, dt, dl, dcd.get(n, 0.0))
+    return out
+
+
+# ----------------------------------------------------------------------------------------------
+# parameter directions
+
+
+@dataclass(frozen=True, eq=False)
+class _Directions:
+    """Per requested parameter: its action on the matrix-parameter vector, Omega, R and the gearing."""
+
+    names: tuple[str, ...]
+    J: np.ndarray        # (P, 25): d(matrix parameters)/d(name)
+    d_omega: np.ndarray  # (P,)
+    d_radius: np.ndarray  # (P,)
+    d_gear: np.ndarray   # (P, 2): d[theta_1c, theta_1s per stick %]/d(name), rad/%
+
+
+def _check_names(parameters: Iterable[str] | None) -> tuple[str, ...]:
+    if parameters is None:
+        return DEFAULT_PARAMETERS
+    if isinstance(parameters, str):
+        parameters = (parameters,)
+    names = tuple(parameters)
+    for n in names:
+        if n not in SPEC_BY_NAME:
+            raise unknown_name_error(n)
+        if n == "n_blades":
+            raise ValueError("parameters: 'n_blades' is an integer and cannot be differentiated")
+    if len(set(names)) != len(names):
+        raise ValueError("parameters: repeated names")
+    return names
+
+
+def _directions(params: Params, names: tuple[str, ...], retrim: bool, cxy: float, g1s: float) -> _Directions:
+    P = len(names)
+    J = np.zeros((P, len(MATRIX_PARAMETERS)))
+    for j, n in enumerate(names):
+        if n in _MIDX:
+            J[j, _MIDX[n]] = 1.0
+    via_trim = [j for j, n in enumerate(names)
+                if n in TRIM_PARAMETERS or (retrim and n in TRIM_AND_MATRIX_PARAMETERS)]
+    if via_trim:
+        T = trim_jacobian(params, [names[j] for j in via_trim])
+        for r, out in enumerate(TRIM_OUTPUTS):
+            J[via_trim, _MIDX[out]] += T[r]
+    d_omega = np.array([1.0 if n == "omega" else 0.0 for n in names])
+    d_radius = np.array([1.0 if n == "radius" else 0.0 for n in names])
+    d_gear = np.zeros((P, 2))
+    for j, n in enumerate(names):
+        if n == "g1c":
+            d_gear[j, 0] = _DEG
+        elif n == "g1s":
+            d_gear[j, 1] = cxy * _DEG
+        elif n == "cxy":
+            d_gear[j, 1] = g1s * _DEG
+    return _Directions(names, J, d_omega, d_radius, d_gear)
+
+
+def _matrix_derivatives(vehicle: Rotorcraft, J: np.ndarray):
+    """``dM, dC, dK`` (P, 6, 6), ``dB`` (P, 6, 2), ``dD`` (P, 6) along the directions ``J`` (P, 25)."""
+    if not np.any(J):
+        n, m = vehicle.B.shape
+        z = np.zeros((J.shape[0], n, n))
+        return z, z, z, np.zeros((J.shape[0], n, m)), np.zeros((J.shape[0], n))
+    all_d = vehicle._all_derivatives  # (dM, dC, dK, dB, dD), axis 0 over MATRIX_PARAMETERS
+    out = [np.tensordot(J, d, axes=(1, 0)) for d in all_d]
+    out[4] = out[4][:, 0, :]
+    return tuple(out)
+
+
+# ----------------------------------------------------------------------------------------------
+# the loop and its derivatives at given frequencies
+
+
+class _LoopDerivatives:
+    """``ln H_nom`` and its derivatives in ``s`` and in the parameters of one loop (see the module docstring)."""
+
+    def __init__(self, lp: Loop, names: tuple[str, ...], retrim: bool):
+        vehicle = lp.vehicle
+        if not isinstance(vehicle, Rotorcraft):
+            raise ValueError("loop: the vehicle must be an rpcsym.Rotorcraft (generated matrix derivatives)")
+        self.loop, self.veh, self.names = lp, vehicle, names
+        params = vehicle.params
+        self.omega, self.radius = params.omega, params.radius
+        self.gear = np.array([math.radians(lp.g1c), lp.cxy * math.radians(lp.g1s)])
+        self.dirs = _directions(params, names, retrim, lp.cxy, lp.g1s)
+        self.dM, self.dC, self.dK, self.dB, self.dD = _matrix_derivatives(vehicle, self.dirs.J)
+
+    # --- pilot: log-derivatives in s (closed form of MODEL.md section 3) ---------------------
+    def _pilot_log(self, s: np.ndarray):
+        p: Pilot = self.loop.pilot
+        lead, lag = s * p.t_z + 1.0, s * p.t_p + 1.0
+        x = s / p.w_n
+        quad = x * x + 2.0 * p.xi * x + 1.0
+        dquad = (2.0 * x + 2.0 * p.xi) / p.w_n
+        d2quad = 2.0 / p.w_n**2
+        l1 = p.t_z / lead - p.t_p / lag - dquad / quad
+        l2 = -(p.t_z / lead) ** 2 + (p.t_p / lag) ** 2 - (d2quad / quad - (dquad / quad) ** 2)
+        return p.response(s), l1, l2
+
+    # --- vehicle: h(s) = R s^2 D Z(s)^-1 B g ---------------------------------------------------
+    def vehicle_terms(self, s, second: bool = True):
+        """``h, h_s, h_ss`` (k,) and ``h_p, h_sp`` (P, k) at the complex frequencies ``s`` (k,)."""
+        v, Om, R, dd = self.veh, self.omega, self.radius, self.dirs
+        s = np.asarray(s, dtype=complex).reshape(-1)
+        M, C, K, D = v.M, v.C, v.K, v.D[0]
+        b = v.B @ self.gear
+        sn = s / Om
+        Z = M * sn[:, None, None] ** 2 + C * sn[:, None, None] + K
+        Zt = np.swapaxes(Z, 1, 2)
+        x = np.linalg.solve(Z, np.broadcast_to(b, (s.size, b.size))[..., None])[..., 0]
+        z = np.linalg.solve(Zt, np.broadcast_to(D, (s.size, D.size))[..., None])[..., 0]
+        Zs = 2 * M * (s / Om**2)[:, None, None] + C / Om
+        Zss = 2 * M / Om**2
+        Zs_x = np.einsum("kab,kb->ka", Zs, x)
+        zZs = np.einsum("ka,kab->kb", z, Zs)
+        xs = np.linalg.solve(Z, Zs_x[..., None])[..., 0]   # Z^-1 Zs x
+        zs = np.linalg.solve(Zt, zZs[..., None])[..., 0]   # (z Zs Z^-1)^T
+        f = x @ D
+        f_s = -np.einsum("ka,ka->k", z, Zs_x)
+        f_ss = 2 * np.einsum("ka,ka->k", zZs, xs) - np.einsum("ka,ab,kb->k", z, Zss, x)
+        s2 = s * s
+        h = R * s2 * f
+        h_s = R * (2 * s * f + s2 * f_s)
+        h_ss = R * (2 * f + 4 * s * f_s + s2 * f_ss)
+        # parameter derivatives
+        dOm = dd.d_omega
+        db = self.dB @ self.gear + dd.d_gear @ v.B.T  # (P, 6)
+
+        def zZpx(zz, xx):
+            """``zz Z_p xx`` for every parameter: (P, k)."""
+            out = (np.einsum("ka,pab,kb->pk", zz, self.dM, xx) * sn**2
+                   + np.einsum("ka,pab,kb->pk", zz, self.dC, xx) * sn
+                   + np.einsum("ka,pab,kb->pk", zz, self.dK, xx))
+            if np.any(dOm):
+                zMx = np.einsum("ka,ab,kb->k", zz, M, xx)
+                zCx = np.einsum("ka,ab,kb->k", zz, C, xx)
+                out = out + np.outer(dOm, -2 * zMx * s2 / Om**3 - zCx * s / Om**2)
+            return out
+
+        f_p = self.dD @ x.T + db @ z.T - zZpx(z, x)
+        h_p = R * s2 * f_p + np.outer(dd.d_radius, s2 * f)
+        if not second:
+            return h, h_s, None, h_p, None
+        zZspx = (np.einsum("ka,pab,kb->pk", z, self.dM, x) * (2 * s / Om**2)
+                 + np.einsum("ka,pab,kb->pk", z, self.dC, x) / Om)
+        if np.any(dOm):
+            zMx = np.einsum("ka,ab,kb->k", z, M, x)
+            zCx = np.einsum("ka,ab,kb->k", z, C, x)
+            zZspx = zZspx + np.outer(dOm, -4 * zMx * s / Om**3 - zCx / Om**2)
+        f_sp = -self.dD @ xs.T + zZpx(z, xs) + zZpx(zs, x) - zZspx - db @ zs.T
+        h_sp = R * (2 * s * f_p + s2 * f_sp) + np.outer(dd.d_radius, 2 * s * f + s2 * f_s)
+        return h, h_s, h_ss, h_p, h_sp
+
+    def log_derivatives(self, s, second: bool = True) -> dict[str, np.ndarray]:
+        """``H, L_s, L_ss`` (k,) and ``L_p, L_sp`` (P, k) of ``L = ln H_nom`` at ``s`` (k,)."""
+        s = np.asarray(s, dtype=complex).reshape(-1)
+        h, h_s, h_ss, h_p, h_sp = self.vehicle_terms(s, second)
+        hpp, l1, l2 = self._pilot_log(s)
+        r_s = h_s / h
+        out = {"H": -hpp * h / G_ACCEL, "L_s": l1 + r_s, "L_p": h_p / h}
+        if second:
+            out["L_ss"] = l2 + h_ss / h - r_s**2
+            out["L_sp"] = h_sp / h - r_s * out["L_p"]
+        return out
+
+
+def _prepare(lp: Loop, names, retrim) -> _LoopDerivatives:
+    return _LoopDerivatives(lp, names, retrim)
+
+
+def response_derivatives(lp: Loop, s, parameters: Iterable[str] | None = None,
+                         retrim: bool = False) -> dict[str, np.ndarray]:
+    """``dH_nom(s)/dp`` at complex frequencies for every parameter (analytic).
+
+    Parameters
+    ----------
+    lp : rpcsym.Loop
+        The loop (its vehicle must be an :class:`rpcsym.Rotorcraft`).
+    s : complex or array_like
+        Laplace variable(s) in rad/s (``1j * w`` for the frequency response).
+    parameters : iterable of str, optional
+        Names (default :data:`DEFAULT_PARAMETERS`).
+    retrim : bool
+        Matrix parameters that enter the trim also act through it (module docstring).
+
+    Returns
+    -------
+    dict
+        ``{name: dH_nom/dp}``, complex arrays of the shape of ``s``, per unit of the parameter.
+    """
+    names = _check_names(parameters)
+    arr = np.asarray(s, dtype=complex)
+    ld = _prepare(lp, names, bool(retrim))
+    d = ld.log_derivatives(arr.reshape(-1), second=False)
+    Hp = d["H"][None, :] * d["L_p"]
+    return {n: Hp[j].reshape(arr.shape) for j, n in enumerate(names)}
+
+
+# ----------------------------------------------------------------------------------------------
+# modes
+
+
+def mode_derivatives(vehicle: Rotorcraft, parameters: Iterable[str] | None = None, retrim: bool = False,
+                     modes=None) -> dict[str, dict[str, dict[str, float]]]:
+    """Derivatives of every named non-zero mode's eigenvalue, frequency and damping.
+
+    Parameters
+    ----------
+    vehicle : Rotorcraft
+    parameters : iterable of str, optional
+        Names (default :data:`DEFAULT_PARAMETERS`); the loop parameters give zeros.
+    retrim : bool
+        See the module docstring.
+    modes : ModeSet, optional
+        ``vehicle.modes()`` if already computed.
+
+    Returns
+    -------
+    dict
+        ``{mode: {"d_real": {name: d Re(lambda)}, "d_imag": {...}, "d_freq_hz": {...}, "d_damping": {...}}}``
+        in rad/s, Hz and fraction of critical per unit of each parameter. Zero (attitude) roots are left out;
+        real roots have zero frequency and damping derivatives.
+    """
+    names = _check_names(parameters)
+    params = vehicle.params
+    dirs = _directions(params, names, bool(retrim), params.cxy, params.g1s)
+    dM, dC, dK, _, _ = _matrix_derivatives(vehicle, dirs.J)
+    Om = params.omega
+    ms = vehicle.modes() if modes is None else modes
+    M, C, K = vehicle.M, vehicle.C, vehicle.K
+    out: dict[str, dict[str, dict[str, float]]] = {}
+    for mode in ms:
+        if mode.kind == "zero":
+            continue
+        s = complex(mode.eigenvalue)
+        lam = s / Om
+        Q = lam * lam * M + lam * C + K
+        U, _, Vh = np.linalg.svd(Q)
+        x, y = Vh[-1].conj(), U[:, -1].conj()
+        denom = y @ (2 * lam * M + C) @ x
+        num = (lam * lam * np.einsum("a,pab,b->p", y, dM, x) + lam * np.einsum("a,pab,b->p", y, dC, x)
+               + np.einsum("a,pab,b->p", y, dK, x))
+        dlam = -num / denom
+        ds = Om * dlam + lam * dirs.d_omega
+        if mode.kind == "real":
+            ds = ds.real.astype(complex)
+            d_f = np.zeros(len(names))
+            d_z = np.zeros(len(names))
+        else:
+            a = abs(s)
+            da = (s.conjugate() * ds).real / a
+            d_f = ds.imag / _TWO_PI
+            d_z = -(ds.real * a - s.real * da) / a**2
+        out[mode.name] = {
+            "d_real": dict(zip(names, map(float, ds.real))),
+            "d_imag": dict(zip(names, map(float, ds.imag))),
+            "d_freq_hz": dict(zip(names, map(float, d_f))),
+            "d_damping": dict(zip(names, map(float, d_z))),
+        }
+    return out
+
+
+# ----------------------------------------------------------------------------------------------
+# margins
+
+
+@dataclass(frozen=True, eq=False)
+class Gradient:
+    """Analytic sensitivities of the margins and modes of one pilot-vehicle loop (see :func:`gradient`).
+
+    Attributes
+    ----------
+    parameters : tuple of str
+        The differentiated parameters.
+    values, units : dict
+        Value and unit of each parameter (the gearings and ``cxy`` as used by the loop).
+    delay_s : float
+        The delay of the critical gain (s).
+    critical : dict
+        ``gain`` (``G_crit(delay_s)``), ``freq_hz``, ``branch``, ``status`` (``ok``, ``branch_switch``,
+        ``tangential`` or ``none``), ``message``, ``runner_up_gain`` and ``competing`` (on a branch switch:
+        every crossing within the tolerance with its own one-sided derivatives).
+    d_critical_gain, d_critical_freq_hz : dict
+        ``{name: dG_crit/dp}``, ``{name: d(freq)/dp}`` (Hz); ``nan`` unless ``critical["status"] == "ok"``.
+    min_gain : dict
+        ``gain, delay_s, freq_hz, status, message`` of the lowest point of the map (``status`` ``ok``,
+        ``peak_switch`` or ``edge``).
+    d_min_gain, d_min_delay, d_min_freq_hz : dict
+        Derivatives of the lowest point (-, s, Hz per unit); ``nan`` unless ``min_gain["status"] == "ok"``.
+    modes : dict
+        :func:`mode_derivatives` (empty when not asked for).
+    retrim : bool
+    """
+
+    parameters: tuple[str, ...]
+    values: dict
+    units: dict
+    delay_s: float
+    critical: dict
+    d_critical_gain: dict
+    d_critical_freq_hz: dict
+    min_gain: dict
+    d_min_gain: dict
+    d_min_delay: dict
+    d_min_freq_hz: dict
+    modes: dict = field(default_factory=dict)
+    retrim: bool = False
+
+    def normalised(self, which: str = "min") -> dict[str, float]:
+        """``p/G dG/dp`` of the lowest point (``which="min"``) or of ``G_crit`` (``"critical"``).
+
+        ``nan`` for a parameter whose value is 0 (use :meth:`ranked`, which then falls back to ``1/G dG/dp``).
+        """
+        d, G = self._which(which)
+        return {n: (self.values[n] * d[n] / G if self.values[n] != 0 else math.nan) for n in self.parameters}
+
+    def _which(self, which: str):
+        if which == "min":
+            return self.d_min_gain, self.min_gain["gain"]
+        if which == "critical":
+            return self.d_critical_gain, self.critical["gain"]
+        raise ValueError(f"which: {which!r} is not one of 'min', 'critical'")
+
+    def ranked(self, which: str = "min") -> list[dict[str, Any]]:
+        """Parameters by decreasing ``|p/G dG/dp|`` ('which design change buys the most margin').
+
+        Returns
+        -------
+        list of dict
+            ``name, value, unit, derivative`` (dG/dp per unit), ``normalised`` (``p/G dG/dp``; for a
+            parameter at 0, ``nan``) and ``per_unit`` (``1/G dG/dp``). Parameters at 0 come last, ranked by
+            ``|1/G dG/dp|``; parameters with a zero derivative are dropped.
+        """
+        d, G = self._which(which)
+        norm = self.normalised(which)
+        rows = []
+        for n in self.parameters:
+            if not d[n]:
+                continue
+            rows.append({"name": n, "value": self.values[n], "unit": self.units[n], "derivative": d[n],
+                         "normalised": norm[n], "per_unit": d[n] / G})
+        rows.sort(key=lambda r: (math.isnan(r["normalised"]),
+                                 -abs(r["per_unit"] if math.isnan(r["normalised"]) else r["normalised"])))
+        return rows
+
+    def to_dict(self) -> dict[str, Any]:
+        """Plain types for JSON: the keys of the issue (``critical_gain, d_critical_gain, min_gain, d_min_gain,
+        d_min_delay, modes``) plus ``delay_s, critical, d_critical_freq_hz, d_min_freq_hz, values, units,
+        normalised, retrim``."""
+        return {
+            "delay_s": self.delay_s,
+            "critical_gain": self.critical["gain"],
+            "critical": {k: v for k, v in self.critical.items()},
+            "d_critical_gain": dict(self.d_critical_gain),
+            "d_critical_freq_hz": dict(self.d_critical_freq_hz),
+            "min_gain": dict(self.min_gain),
+            "d_min_gain": dict(self.d_min_gain),
+            "d_min_delay": dict(self.d_min_delay),
+            "d_min_freq_hz": dict(self.d_min_freq_hz),
+            "modes": {m: {k: dict(v) for k, v in d.items()} for m, d in self.modes.items()},
+            "normalised": {"min_gain": self.normalised("min"), "critical_gain": self.normalised("critical")},
+            "values": dict(self.values),
+            "units": dict(self.units),
+            "retrim": self.retrim,
+        }
+
+    def plot(self, ax=None, top: int = 15):
+        """Tornado plot of the normalised sensitivities; see :func:`rpcsym.sensitivity_plot.tornado`."""
+        from .sensitivity_plot import tornado
+
+        return tornado(self, ax=ax, top=top)
+
+
+def _nan_dict(names) -> dict[str, float]:
+    return {n: math.nan for n in names}
+
+
+def _crossing_derivatives(ld: _LoopDerivatives, w: float, tau: float):
+    """``dG/dp``, ``dw/dp`` and the phase slope ``F_w`` of one crossing of the phase condition at ``w``."""
+    d = ld.log_derivatives(np.array([1j * w]), second=False)
+    Ls, Lp = d["L_s"][0], d["L_p"][:, 0]
+    G = 1.0 / abs(d["H"][0])
+    Fw = Ls.real - tau
+    wp = -Lp.imag / Fw
+    Gp = -G * (Lp.real - Ls.imag * wp)
+    return G, Gp, wp, Fw
+
+
+def _refine_peak(lp: Loop, a: float, b: float, x0: float) -> float | None:
+    """The stationary point of ``|H_nom(jw)|`` in ``[a, b]``: root of ``Im(H'/H)(jw)`` (Brent), else ``None``."""
+    def h(w):
+        return float((lp.derivative(1j * w) / lp.response(1j * w)).imag)
+
+    ha, hb = h(a), h(b)
+    if not (ha * hb < 0):
+        return None
+    return float(scipy.optimize.brentq(h, a, b, xtol=1e-15 * x0, rtol=4 * np.finfo(float).eps, maxiter=200))
+
+
+def min_point(lp: Loop, smap=None, **map_kwargs) -> tuple[float, float, float, str, str, int]:
+    """The lowest point of the map with the peak of ``|H_nom|`` solved to machine precision.
+
+    Returns
+    -------
+    gain, delay_s, freq_hz, status, message, grid index of the peak
+    """
+    from .stability import stability_map
+
+    if smap is None:
+        smap = stability_map(lp, **map_kwargs)
+    w, gains = smap.omega, smap.gain
+    i = int(np.argmin(gains))
+    status, message = "ok", ""
+    if i == 0 or i == w.size - 1:
+        low = smap.min_gain()
+        return (low.gain, low.delay_s, low.freq_hz, "edge",
+                "the lowest gain is at the edge of the frequency range (not a peak of |H_nom|)", i)
+    x = _refine_peak(lp, float(w[i - 1]), float(w[i + 1]), float(w[i]))
+    if x is None:
+        low = smap.min_gain()
+        x = _TWO_PI * low.freq_hz
+    H = complex(lp.response(1j * x))
+    G = 1.0 / abs(H)
+    tau = float(np.mod(np.angle(H) - np.pi, _TWO_PI) / x)
+    # another peak of |H_nom| of (nearly) the same height: the lowest point jumps between them
+    interior = (gains[1:-1] <= gains[:-2]) & (gains[1:-1] <= gains[2:])
+    idx = np.flatnonzero(interior) + 1
+    others = idx[np.abs(idx - i) > 1]
+    if others.size:
+        g2 = float(gains[others].min())
+        j = int(others[np.argmin(gains[others])])
+        if g2 - G <= 1e-6 * G:
+            status = "peak_switch"
+            message = (f"two peaks of |H_nom| of nearly equal height ({G:.8g} at {x / _TWO_PI:.5g} Hz, {g2:.8g} "
+                       f"at {w[j] / _TWO_PI:.5g} Hz): the lowest point jumps, its derivative does not exist")
+    return G, tau, x / _TWO_PI, status, message, i
+
+
+def gradient(system=None, pilot: int | Pilot | None = None, delay: float | None = None, *,
+             parameters: Iterable[str] | None = None, retrim: bool = False, modes: bool = True,
+             residualize: bool = True, f_min_hz: float = 0.1, f_max_hz: float = 20.0, n: int = 4000,
+             switch_tol: float = 1e-6) -> Gradient:
+    """Analytic sensitivities of the critical gain, the lowest point of the map and the modes.
+
+    Parameters
+    ----------
+    system : Loop, Rotorcraft or Params, optional
+        The loop, or a vehicle (or parameter set) flown by ``pilot`` with the loop parameters ``cxy, g1c,
+        g1s`` of its parameter set; default the nominal BO105.
+    pilot : int or Pilot, optional
+        Pilot of Table 1 (default 1) when ``system`` is not a loop.
+    delay : float, optional
+        ``tau_Y`` of the critical gain (s, >= 0); default :data:`DEFAULT_DELAY`.
+    parameters : iterable of str, optional
+        Names to differentiate (default :data:`DEFAULT_PARAMETERS`, every parameter but ``n_blades``).
+    retrim : bool
+        ``lock_number, nu_beta, twist, lift_slope`` also act through the hover trim (``ct_sigma, solidity,
+        precone, drag_delta0, drag_delta2`` always do).
+    modes : bool
+        Also differentiate the modes.
+    residualize : bool
+        Model variant when ``system`` is a parameter set.
+    f_min_hz, f_max_hz, n : float, float, int
+        Frequency grid of the stability map (:func:`rpcsym.stability_map`).
+    switch_tol : float
+        Relative gain difference below which two crossings (or two peaks) are taken as tied: the critical
+        crossing may switch between them and no derivative is returned.
+
+    Returns
+    -------
+    Gradient
+
+    Raises
+    ------
+    ValueError
+        Unknown parameter names, bad delay, bad frequency grid, a vehicle without generated derivatives.
+
+    Examples
+    --------
+    >>> import rpcsym
+    >>> from rpcsym.gradient import gradient
+    >>> g = gradient(delay=0.1, parameters=["lag_damping"], modes=False)
+    >>> g.d_min_gain["lag_damping"] > 0   # a lag damper raises the margin
+    True
+    """
+    from .stability import stability_map
+
+    names = _check_names(parameters)
+    if isinstance(system, Loop):
+        if pilot is not None:
+            raise ValueError("pilot: give the pilot in the loop, not both a loop and a pilot")
+        lp = system
+    else:
+        if system is None or isinstance(system, Params):
+            system = Rotorcraft(system, residualize=residualize)
+        if not isinstance(system, Rotorcraft):
+            raise ValueError(f"system: expected an rpcsym.Loop, Rotorcraft or Params, got {type(system).__name__}")
+        pl = make_pilot(1 if pilot is None else pilot) if not isinstance(pilot, Pilot) else pilot
+        lp = make_loop(system, pl, cxy=system.params.cxy)
+    tau = DEFAULT_DELAY if delay is None else delay
+    try:
+        tau = float(tau)
+    except (TypeError, ValueError):
+        raise ValueError(f"delay: value {delay!r} is not a number (s)") from None
+    if not (math.isfinite(tau) and tau >= 0):
+        raise ValueError(f"delay: value {tau!r} outside the allowed range [0, inf) (s)")
+    if not (math.isfinite(switch_tol) and switch_tol >= 0):
+        raise ValueError(f"switch_tol: value {switch_tol!r} outside the allowed range [0, inf)")
+    vehicle = lp.vehicle
+    ld = _prepare(lp, names, bool(retrim))
+    params = vehicle.params
+    values = {nm: float(params[nm]) for nm in names}
+    for nm in LOOP_PARAMETERS:
+        if nm in values:
+            values[nm] = float(getattr(lp, nm))
+    units = {nm: SPEC_BY_NAME[nm].unit for nm in names}
+    smap = stability_map(lp, f_min_hz=f_min_hz, f_max_hz=f_max_hz, n=n)
+
+    # --- critical gain at the delay -------------------------------------------------------------
+    cr = smap.crossings(tau)
+    critical: dict[str, Any] = {"gain": math.inf, "freq_hz": math.nan, "branch": math.nan, "status": "none",
+                                "message": f"no crossing of the delay {tau:g} s in {f_min_hz:g}-{f_max_hz:g} Hz",
+                                "runner_up_gain": math.inf, "competing": []}
+    dG, dwc = _nan_dict(names), _nan_dict(names)
+    if cr.gain.size:
+        order = np.argsort(cr.gain, kind="stable")
+        best = int(order[0])
+        G1 = float(cr.gain[best])
+        G2 = float(cr.gain[order[1]]) if order.size > 1 else math.inf
+        critical.update(gain=G1, freq_hz=float(cr.freq_hz[best]), branch=float(cr.branch[best]),
+                        runner_up_gain=G2, status="ok", message="")
+        tied = [int(j) for j in order if cr.gain[j] - G1 <= switch_tol * G1]
+        per = []
+        for j in tied:
+            w = _TWO_PI * float(cr.freq_hz[j])
+            _, Gp, wp, Fw = _crossing_derivatives(ld, w, tau)
+            per.append((j, Gp, wp, Fw, w))
+        _, Gp, wp, Fw, w = per[0]
+        if len(tied) > 1:
+            critical["status"] = "branch_switch"
+            critical["message"] = (
+                "the critical crossing switches between " + ", ".join(
+                    f"branch {cr.branch[j]:g} at {cr.freq_hz[j]:.5g} Hz (G = {cr.gain[j]:.10g})" for j in tied)
+                + f": G_crit is not differentiable here (gains within {switch_tol:g}); the one-sided derivatives "
+                  "are in 'competing'")
+            critical["competing"] = [
+                {"branch": float(cr.branch[j]), "freq_hz": float(cr.freq_hz[j]), "gain": float(cr.gain[j]),
+                 "d_gain": dict(zip(names, map(float, g))), "d_freq_hz": dict(zip(names, map(float, q / _TWO_PI)))}
+                for j, g, q, _, _ in per]
+        elif abs(Fw) * w <= 1e-6 * max(1.0, abs(tau) * w):
+            critical["status"] = "tangential"
+            critical["message"] = (f"the branch is tangent to the delay at {w / _TWO_PI:.5g} Hz (d phase/dw = tau): "
+                                   "the critical frequency moves infinitely fast, G_crit is not differentiable")
+        else:
+            dG = dict(zip(names, map(float, Gp)))
+            dwc = dict(zip(names, map(float, wp / _TWO_PI)))
+
+    # --- lowest point of the map ----------------------------------------------------------------
+    Gm, taum, fm, mstatus, mmsg, _ = min_point(lp, smap)
+    low = {"gain": Gm, "delay_s": taum, "freq_hz": fm, "status": mstatus, "message": mmsg}
+    dGm, dtm, dfm = _nan_dict(names), _nan_dict(names), _nan_dict(names)
+    if mstatus == "ok":
+        wm = _TWO_PI * fm
+        d = ld.log_derivatives(np.array([1j * wm]), second=True)
+        Ls, Lss, Lp, Lsp = d["L_s"][0], d["L_ss"][0], d["L_p"][:, 0], d["L_sp"][:, 0]
+        Gp = -Gm * Lp.real
+        wp = -Lsp.imag / Lss.real
+        tp = (Lp.imag + (Ls.real - taum) * wp) / wm
+        dGm = dict(zip(names, map(float, Gp)))
+        dtm = dict(zip(names, map(float, tp)))
+        dfm = dict(zip(names, map(float, wp / _TWO_PI)))
+
+    mode_d = mode_derivatives(vehicle, names, retrim) if modes else {}
+    return Gradient(parameters=names, values=values, units=units, delay_s=tau, critical=critical,
+                    d_critical_gain=dG, d_critical_freq_hz=dwc, min_gain=low, d_min_gain=dGm, d_min_delay=dtm,
+                    d_min_freq_hz=dfm, modes=mode_d, retrim=bool(retrim))
