@@ -235,3 +235,12 @@ def test_cli_roots_errors(argv, capsys):
     assert main(["roots"] + argv) == 2
     err = capsys.readouterr().err
     assert err.count("\n") == 1 and "Traceback" not in err
+
+
+def test_cli_roots_map(tmp_path, capsys):
+    from rpcsym.cli.main import main
+
+    out = tmp_path / "count_map.png"
+    assert main(["roots", "--pilot", "1", "--gain", "2.5", "--delay", "0.14", "--n", "2", "--map", str(out)]) == 0
+    assert out.stat().st_size > 10_000
+    capsys.readouterr()

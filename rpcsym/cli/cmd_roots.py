@@ -21,6 +21,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="number of roots listed, rightmost first (default 10)")
     parser.add_argument("--order", type=int, default=None, metavar="N",
                         help="Chebyshev discretisation order (default: automatic, see rpcsym.delay_roots)")
+    parser.add_argument("--map", dest="map_out", default=None, metavar="FILE.png",
+                        help="also write the unstable-root count map (0-600 ms) with this point marked")
     add_json_argument(parser)
 
 
@@ -35,6 +37,22 @@ def _check(args):
         raise ValueError(f"--order: value {args.order!r} outside the allowed range [2, inf)")
 
 
+def _write_map(lp, args) -> None:
+    import numpy as np
+
+    from rpcsym.figures import save
+    from rpcsym.root_count import count_map
+
+    dd_map = count_map(lp, delays=np.linspace(0.0, max(0.6, 1.2 * args.delay), 400))
+    lo, hi = dd_map.gains.min(), dd_map.gains.max()
+    if args.gain > 0 and not lo <= args.gain <= hi:
+        dd_map = count_map(lp, delays=dd_map.delays, gains=np.geomspace(min(lo, args.gain / 2), max(hi, 2 * args.gain),
+                                                                         400))
+    ax = dd_map.plot(points=[(args.delay, args.gain, f"G_Y = {args.gain:g}, tau_Y = {1e3 * args.delay:g} ms")])
+    ax.figure.tight_layout()
+    save(ax.figure, args.map_out)
+
+
 def run(args: argparse.Namespace) -> int:
     """Human table by default; ``--json`` prints ``{"roots": [{"real", "imag"}, ...] (rightmost first, rad/s),
     "unstable_count": k, "fixed": [...], "gain", "delay", "order"}``. ``fixed`` are the roots the loop does not
@@ -45,6 +63,8 @@ def run(args: argparse.Namespace) -> int:
     _check(args)
     lp = loop_from_args(args)
     res = rightmost_roots(lp, args.gain, args.delay, n=args.n_roots, order=args.order)
+    if args.map_out:
+        _write_map(lp, args)
     if args.json:
         print_json(res.to_dict())
         return 0
