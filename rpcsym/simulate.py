@@ -95,8 +95,13 @@ class SimulationResult:
     def growth_rate(self, t_start: float | None = None) -> float:
         """Exponential growth rate (1/s) of the oscillation envelope after ``t_start`` (default half-way).
 
-        A least-squares line through ``ln`` of the local maxima of ``||x(t)||``-normalised ``|y|``; positive:
-        growing. Compare with the real part of the rightmost root.
+        A least-squares line through ``ln`` of the local maxima of ``|y(t)|`` (each refined by a parabola through
+        its neighbours); positive: growing. Compare with the real part of the rightmost root once it dominates.
+
+        Raises
+        ------
+        ValueError
+            Fewer than 5 samples after ``t_start``.
         """
         t0 = 0.5 * self.t[-1] if t_start is None else float(t_start)
         sel = self.t >= t0
