@@ -145,61 +145,21 @@ def test_symbolic_and_numeric_coleman_agree():
 
 
 @pytest.mark.parametrize("n_blades", [3, 4, 5])
-def test_blade_sum_is_time_invariant(n_blades):
-    """Summing the per-blade equations over N blades at any azimuth gives the generated matrices."""
-    from derive.assemble import loads
-    from derive.blade import STATE_SYMBOLS
-    from derive.symbols import PARAMETER_SYMBOLS, dtheta, psi
+@pytest.mark.parametrize("residualize", [False, True])
+def test_blade_sum_is_time_invariant(n_blades, residualize):
+    """An explicit numeric sum of the per-blade equations over N blades, at any azimuth, gives the
+    generated matrices (the symbolic path averages over psi instead)."""
+    from derive.term_study import numeric_blade_sum
 
-    lin = loads().linear
-    syms = [s for n in ("b", "z", "ax", "ay") for s in STATE_SYMBOLS[n]] + [dtheta]
-    f = {k: sp.lambdify(list(PARAMETER_SYMBOLS) + [psi], [sp.expand(lin[k]).coeff(s) for s in syms])
-         for k in ("b", "z", "ax", "ay")}
     p = rpcsym.bo105().replace(n_blades=n_blades, k_pbeta=0.2, k_pzeta=-0.1)
-    pv = list(p.matrix_vector())
-    M, C, K, B, D = rigid.matrices(p.matrix_vector())
-    om = p.omega
-    ref = n_blades / 2 * p.blade_flap_inertia * om**2
+    mod = residualized if residualize else rigid
+    M, C, K, B, _ = mod.matrices(p.matrix_vector())
     for psi0 in (0.0, 0.41, 1.3):
-        # generalised force on q of the blade sum, per unit of each MBC coordinate value/rate/acceleration
-        total = np.zeros((6, 20))
-        for k in range(n_blades):
-            ps = psi0 + 2 * np.pi * k / n_blades
-            c, s = np.cos(ps), np.sin(ps)
-            rig = np.zeros(14)
-            rig[12], rig[13] = c, s
-            rig[0] -= p.k_pbeta
-            rig[3] -= p.k_pzeta
-            eq = {}
-            for key, fn in f.items():
-                v = np.array(fn(*pv, ps), dtype=float)
-                eq[key] = np.concatenate([v[:12], [0, 0]]) + v[12] * rig
-            T = np.zeros((14, 20))
-            for i0, jc, js in ((0, 0, 1), (3, 2, 3)):
-                T[i0, [jc, js]] = c, s
-                T[i0 + 1, [6 + jc, 6 + js]] = c, s
-                T[i0 + 1, [jc, js]] += -om * s, om * c
-                T[i0 + 2, [12 + jc, 12 + js]] = c, s
-                T[i0 + 2, [6 + jc, 6 + js]] += -2 * om * s, 2 * om * c
-                T[i0 + 2, [jc, js]] += -om**2 * c, -om**2 * s
-            for i0, j in ((6, 4), (9, 5)):
-                T[i0, j] = T[i0 + 1, 6 + j] = T[i0 + 2, 12 + j] = 1
-            T[12, 18] = T[13, 19] = 1
-            total[0] += eq["b"] @ T * c
-            total[1] += eq["b"] @ T * s
-            total[2] += eq["z"] @ T * c
-            total[3] += eq["z"] @ T * s
-            total[4] += eq["ax"] @ T
-            total[5] += eq["ay"] @ T
-        total[4, 16] -= p.ixx
-        total[5, 17] -= p.iyy
-        # the anti-torque term (steady rotor torque times alpha_y in the roll row) is not per blade
-        Kt = -total[:, 0:6] / ref
-        Kt[4, 5] = K[4, 5]
-        np.testing.assert_allclose(-total[:, 12:18] * om**2 / ref, M, atol=1e-12)
-        np.testing.assert_allclose(-total[:, 6:12] * om / ref, C, atol=1e-12)
-        np.testing.assert_allclose(Kt, K, atol=1e-12)
-        np.testing.assert_allclose(total[:, 18:20] / ref, B, atol=1e-12)
+        Mn, Cn, Kn, Bn = numeric_blade_sum(p, residualize, psi0=psi0)
+        np.testing.assert_allclose(Mn, M, atol=1e-12)
+        np.testing.assert_allclose(Cn, C, atol=1e-12)
+        np.testing.assert_allclose(Kn, K, atol=1e-12)
+        np.testing.assert_allclose(Bn, B, atol=1e-12)
 
 
 # ---- trim consistency ----------------------------------------------------------------------------------
