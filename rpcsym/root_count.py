@@ -327,7 +327,8 @@ class DDecomposition:
         slope_lo = (L[1] - L[0]) / (lnw[1] - lnw[0])
         slope_hi = (L[-1] - L[-2]) / (lnw[-1] - lnw[-2])
         r_lo = float(np.round(slope_lo)) if abs(slope_lo) > 0.5 else 0.0
-        r_hi = float(np.round(slope_hi)) if abs(slope_hi) > 0.5 else 0.0
+        # beyond the grid (10^3 times the largest pole or zero) |H| ~ |M_m| w^-m exactly
+        r_hi = -float(self.system.relative_degree) if slope_hi < -0.5 else 0.0
         pieces = []
         for j in range(len(bounds) - 1):
             a, b = bounds[j], bounds[j + 1] + 1
