@@ -38,8 +38,10 @@ needs one solve with ``Z`` and one with ``Z^T`` per frequency for all parameters
   and ``ds = Omega dlambda + lambda dOmega``.
 
 Where the quantity is not differentiable the result says so instead of returning a wrong number: the
-critical crossing switching between two crossings of (nearly) equal gain (``status = "branch_switch"``, the
-one-sided derivatives of every competing crossing are listed), a crossing tangent to the delay
+critical crossing switching between two crossings of (nearly) equal gain (``status = "branch_switch"``, a
+kink; the one-sided derivatives of every competing crossing are listed), a branch turning at the delay below
+the critical gain, so that a pair of crossings is born or dies and the critical frequency jumps to another
+branch (``"branch_jump"``, a discontinuity of ``G_crit``), the critical crossing tangent to the delay
 (``"tangential"``), two (nearly) equal peaks of ``|H_nom|`` (``"peak_switch"``), a peak at the edge of the
 frequency range (``"edge"``), no crossing at the delay (``"none"``).
 """
@@ -406,8 +408,11 @@ class Gradient:
         The delay of the critical gain (s).
     critical : dict
         ``gain`` (``G_crit(delay_s)``), ``freq_hz``, ``branch``, ``status`` (``ok``, ``branch_switch``,
-        ``tangential`` or ``none``), ``message``, ``runner_up_gain`` and ``competing`` (on a branch switch:
-        every crossing within the tolerance with its own one-sided derivatives).
+        ``branch_jump``, ``tangential`` or ``none``), ``message``, ``runner_up_gain``, ``competing`` (on a
+        branch switch: every crossing within the tolerance with its own one-sided derivatives) and
+        ``nearest_jump_s``: the nearest delay at which a branch turning point below ``G_crit`` makes the
+        critical frequency jump (``nan`` if none; estimated to second order in the distance); the derivatives
+        hold for delays short of it.
     d_critical_gain, d_critical_freq_hz : dict
         ``{name: dG_crit/dp}``, ``{name: d(freq)/dp}`` (Hz); ``nan`` unless ``critical["status"] == "ok"``.
     min_gain : dict
@@ -512,6 +517,40 @@ def _crossing_derivatives(ld: _LoopDerivatives, w: float, tau: float):
     wp = -Lp.imag / Fw
     Gp = -G * (Lp.real - Ls.imag * wp)
     return G, Gp, wp, Fw
+
+
+def _turning_points(lp: Loop, smap, tau: float, g_max: float) -> list[tuple[float, float, float]]:
+    """Turning points of the branches at delay ``tau`` with a gain below ``g_max``: ``(w, gain, tau_jump)``.
+
+    A turning point is an extremum of ``F(w) = phi(w) - tau w`` (``d phi/dw = tau``, a branch tangent to the
+    vertical line of the delay). ``tau_jump = (phi(w) - pi - 2 pi m) / w`` with ``m`` the nearest integer is the
+    delay at which the extremum value is a crossing: there a pair of crossings is born or dies and ``G_crit``
+    jumps (when the gain there is below the critical one).
+    """
+    w, ph, gains = smap.omega, smap.phase, smap.gain
+    if w.size < 3:
+        return []
+    s = np.diff(ph) / np.diff(w) - tau
+    cand = np.flatnonzero(np.sign(s[:-1]) != np.sign(s[1:])) + 1
+    cand = cand[np.minimum(gains[cand - 1], gains[cand + 1]) <= 1.7 * g_max]
+    out = []
+
+    def slope(x):
+        return float((lp.derivative(1j * x) / lp.response(1j * x)).real) - tau
+
+    for i in cand:
+        a, b = float(w[i - 1]), float(w[i + 1])
+        fa, fb = slope(a), slope(b)
+        x = float(w[i]) if not fa * fb < 0 else float(
+            scipy.optimize.brentq(slope, a, b, xtol=1e-15 * w[i], rtol=4 * np.finfo(float).eps, maxiter=100))
+        H = complex(lp.response(1j * x))
+        G = 1.0 / abs(H)
+        if G > g_max:
+            continue
+        phase = ph[i] + np.angle(H / smap.response[i])
+        m = np.round((phase - np.pi) / _TWO_PI)
+        out.append((x, G, float((phase - np.pi - _TWO_PI * m) / x)))
+    return out
 
 
 def _refine_peak(lp: Loop, a: float, b: float, x0: float) -> float | None:
@@ -682,6 +721,19 @@ def gradient(system=None, pilot: int | Pilot | None = None, delay: float | None 
         else:
             dG = dict(zip(names, map(float, Gp)))
             dwc = dict(zip(names, map(float, wp / _TWO_PI)))
+    # a turning point of a branch below the critical gain at (nearly) this delay: a pair of crossings is born
+    # (or the critical pair dies) there, G_crit jumps
+    g_cap = critical["gain"] * (1 + switch_tol) if math.isfinite(critical["gain"]) else np.inf
+    turns = _turning_points(lp, smap, tau, g_cap)
+    near = min(turns, key=lambda r: abs(r[2] - tau)) if turns else None
+    critical["nearest_jump_s"] = near[2] if near else math.nan
+    if near is not None and abs(near[2] - tau) * near[0] <= switch_tol and critical["status"] in ("ok", "none"):
+        critical["status"] = "branch_jump"
+        critical["message"] = (
+            f"a branch turns at this delay at {near[0] / _TWO_PI:.5g} Hz with G = {near[1]:.6g} <= G_crit: a pair of "
+            f"crossings is born or dies (at tau = {near[2]:.12g} s), the critical frequency jumps and G_crit is "
+            "discontinuous; no derivative")
+        dG, dwc = _nan_dict(names), _nan_dict(names)
 
     # --- lowest point of the map ----------------------------------------------------------------
     Gm, taum, fm, mstatus, mmsg, _ = min_point(lp, smap)

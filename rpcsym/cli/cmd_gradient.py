@@ -1,0 +1,89 @@
+"""``rpcsym gradient``: analytic sensitivities of the PAO margins and of the modes (see :mod:`rpcsym.gradient`)."""
+from __future__ import annotations
+
+import argparse
+import math
+
+from rpcsym.cli.cmd_margin import add_frequency_arguments, add_loop_arguments, check_frequency_args, loop_from_args
+from rpcsym.cli.common import add_json_argument, format_table, print_json
+
+NAME = "gradient"
+HELP = "analytic design sensitivities of G_crit, of the lowest point of the map and of the modes"
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    """``--pilot N [--delay S] [--set ...] [--params F] [--rigid-pitch] [--cxy X] [--retrim] [--param NAME ...]
+    [--top K] [--out FILE.png] [--json]``."""
+    add_loop_arguments(parser)
+    parser.add_argument("--delay", dest="delay", type=float, default=None, metavar="S",
+                        help="delay tau_Y of the critical gain (s, default 0.1)")
+    parser.add_argument("--param", dest="names", action="append", default=None, metavar="NAME",
+                        help="differentiate only these parameters (repeatable; default all but n_blades)")
+    parser.add_argument("--retrim", action="store_true",
+                        help="lock_number, nu_beta, twist, lift_slope also act through the hover trim "
+                             "(ct_sigma, solidity, precone, drag_delta0/2 always do)")
+    parser.add_argument("--top", type=int, default=15, metavar="K",
+                        help="rows of the ranked table and bars of the tornado plot (default 15)")
+    parser.add_argument("--out", default=None, metavar="FILE.png", help="tornado plot of the normalised sensitivities")
+    add_frequency_arguments(parser)
+    add_json_argument(parser)
+
+
+def _num(x: float, fmt: str = ".4g") -> str:
+    return "-" if x is None or (isinstance(x, float) and math.isnan(x)) else format(x, fmt)
+
+
+def run(args: argparse.Namespace) -> int:
+    """Ranked table by default; ``--json`` prints :meth:`rpcsym.gradient.Gradient.to_dict` (``critical_gain,
+    d_critical_gain, min_gain, d_min_gain, d_min_delay, modes, ...``; ``null`` where a derivative does not
+    exist). ``--out`` also writes the tornado plot."""
+    from rpcsym.gradient import gradient
+
+    check_frequency_args(args)
+    if args.top < 1:
+        raise ValueError(f"--top: value {args.top!r} outside the allowed range [1, inf)")
+    if args.delay is not None and not (math.isfinite(args.delay) and args.delay >= 0):
+        raise ValueError(f"--delay: value {args.delay!r} outside the allowed range [0, inf) (s)")
+    lp = loop_from_args(args)
+    g = gradient(lp, delay=args.delay, parameters=args.names, retrim=args.retrim,
+                 f_min_hz=args.f_min_hz, f_max_hz=args.f_max_hz, n=args.n)
+    if args.out:
+        import matplotlib
+
+        matplotlib.use("Agg")
+        import matplotlib.pyplot as plt
+
+        ax = g.plot(top=args.top)
+        ax.figure.tight_layout()
+        ax.figure.savefig(args.out, dpi=120)
+        plt.close(ax.figure)
+    if args.json:
+        d = g.to_dict()
+        if args.out:
+            d["out"] = str(args.out)
+        print_json(d)
+        return 0
+    c, m = g.critical, g.min_gain
+    print(f"{lp!r}; trim {'consistent (--retrim)' if g.retrim else 'frozen but for ct_sigma and the trim data'}")
+    print(f"G_crit at tau_Y = {1e3 * g.delay_s:g} ms: {c['gain']:.6g} at {_num(c['freq_hz'], '.5g')} Hz "
+          f"(branch {_num(c['branch'], 'g')})" + ("" if c["status"] == "ok" else f"  [{c['status']}] {c['message']}"))
+    print(f"lowest point of the map: G_min = {m['gain']:.6g} at tau_Y = {1e3 * m['delay_s']:.4g} ms, "
+          f"{m['freq_hz']:.5g} Hz" + ("" if m["status"] == "ok" else f"  [{m['status']}] {m['message']}"))
+    rows = []
+    crit_norm = g.normalised("critical")
+    for k, r in enumerate(g.ranked("min")[: args.top], 1):
+        n = r["name"]
+        rows.append((str(k), n, f"{r['value']:.6g}", r["unit"], _num(r["normalised"]), _num(r["derivative"]),
+                     _num(g.d_min_delay[n] * 1e3), _num(crit_norm[n]), _num(g.d_critical_gain[n])))
+    print("sensitivities (per unit of each parameter; p/G dG/dp = % change of G per % change of p; a parameter at 0"
+          " is ranked by 1/G dG/dp):")
+    print(format_table(["#", "parameter", "value", "unit", "p/G dG_min/dp", "dG_min/dp", "dtau_min/dp (ms)",
+                        "p/G dG_crit/dp", "dG_crit/dp"], rows))
+    lag = g.modes.get("lag_regressive")
+    if lag:
+        top = sorted(g.parameters, key=lambda n: -abs(lag["d_damping"][n] * (g.values[n] or 1.0)))[:5]
+        print("lag regressive damping, largest p d(zeta)/dp (%): "
+              + ", ".join(f"{n} {100 * lag['d_damping'][n] * (g.values[n] or 1.0):+.3g}" for n in top))
+    if args.out:
+        print(f"wrote {args.out}")
+    return 0

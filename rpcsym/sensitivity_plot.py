@@ -1,0 +1,56 @@
+"""Tornado plot of normalised margin sensitivities ``p/G dG/dp`` (from :func:`rpcsym.gradient.gradient`)."""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+__all__ = ["tornado"]
+
+
+def tornado(result, ax=None, top: int = 15):
+    """Horizontal bars of ``p/G dG/dp`` for the lowest point of the map and for ``G_crit`` at the delay.
+
+    The parameters are those of :meth:`rpcsym.gradient.Gradient.ranked` (lowest point of the map), largest on
+    top; parameters whose value is 0 cannot be normalised and are left out. A positive bar means that
+    increasing the parameter raises the gain margin.
+
+    Parameters
+    ----------
+    result : rpcsym.gradient.Gradient
+    ax : matplotlib Axes, optional
+    top : int
+        Number of parameters drawn (>= 1).
+
+    Returns
+    -------
+    Axes
+    """
+    import matplotlib.pyplot as plt
+
+    if not (isinstance(top, (int, np.integer)) and top >= 1):
+        raise ValueError(f"top: value {top!r} outside the allowed range [1, inf) (whole number)")
+    rows = [r for r in result.ranked("min") if not math.isnan(r["normalised"])][: int(top)]
+    if ax is None:
+        _, ax = plt.subplots(figsize=(7.5, 0.35 * max(len(rows), 4) + 1.5))
+    names = [r["name"] for r in rows][::-1]
+    y = np.arange(len(names))
+    vmin = np.array([r["normalised"] for r in rows][::-1])
+    crit = result.normalised("critical")
+    vcrit = np.array([crit[n] for n in names])
+    h = 0.4
+    ax.barh(y + h / 2, vmin, height=h, color="C3",
+            label=f"lowest point G_min = {result.min_gain['gain']:.3g} "
+                  f"({1e3 * result.min_gain['delay_s']:.0f} ms, {result.min_gain['freq_hz']:.2f} Hz)")
+    if np.all(np.isfinite(vcrit)):
+        ax.barh(y - h / 2, vcrit, height=h, color="C0", alpha=0.7,
+                label=f"G_crit at tau_Y = {1e3 * result.delay_s:.0f} ms (= {result.critical['gain']:.3g})")
+    ax.axvline(0.0, color="k", linewidth=1.5)
+    ax.set_yticks(y)
+    ax.set_yticklabels(names)
+    ax.set_xlabel("normalised sensitivity p/G dG/dp (-)")
+    ax.set_ylabel("parameter")
+    ax.set_title("which design change buys the most margin (> 0: a larger value raises G)")
+    ax.grid(True, axis="x", alpha=0.3)
+    ax.legend(loc="lower right", fontsize="small")
+    return ax

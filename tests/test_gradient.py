@@ -1,0 +1,331 @@
+"""Analytic sensitivities (rpcsym.gradient) against central finite differences of the same quantities."""
+import json
+import math
+
+import numpy as np
+import pytest
+import scipy.optimize
+
+import rpcsym
+from rpcsym.cli.main import main as cli_main
+from rpcsym.gradient import (DEFAULT_PARAMETERS, TRIM_OUTPUTS, TRIM_PARAMETERS, gradient, min_point,
+                             mode_derivatives, response_derivatives, trim_jacobian)
+from rpcsym.loop import loop
+from rpcsym.pilot import pilot
+from rpcsym.stability import stability_map
+from rpcsym.trim import apply_trim, trim
+
+RTOL = 1e-5
+#: Relative step of the central differences (absolute 1e-5 for a parameter at 0).
+STEP = 1e-4
+# The base point is trimmed exactly (bo105.toml holds the trim to 6 digits), so that the finite differences
+# of the re-trimmed quantities start from the same parameter set as the analytic derivatives.
+P0 = apply_trim(rpcsym.bo105())
+#: Parameters at the lower end of their range: one-sided second-order differences.
+AT_LOWER_BOUND = {"lag_damping"}
+
+
+def perturbed(params, name, value, retrim=False):
+    """The parameter set with ``name = value``, re-trimmed where the parameter acts through the trim."""
+    p = params.replace(**{name: value})
+    if name in TRIM_PARAMETERS or (retrim and name in ("lock_number", "nu_beta", "twist", "lift_slope")):
+        p = apply_trim(p)
+    return p
+
+
+def fd(fun, params, name, retrim=False):
+    """Finite-difference derivative of ``fun(params)`` (scalar or array) with respect to one parameter.
+
+    Central differences with steps ``h`` and ``h/2`` combined by Richardson extrapolation (error O(h^4));
+    one-sided second-order differences for a parameter at the lower end of its range.
+    """
+    x = params[name]
+    h = STEP * abs(x) if x else 1e-5
+    f = lambda v: np.asarray(fun(perturbed(params, name, v, retrim)))  # noqa: E731
+    if name in AT_LOWER_BOUND:
+        f0 = f(x)
+        d = lambda k: (-3 * f0 + 4 * f(x + k) - f(x + 2 * k)) / (2 * k)  # noqa: E731
+    else:
+        d = lambda k: (f(x + k) - f(x - k)) / (2 * k)  # noqa: E731
+    return (4 * d(h / 2) - d(h)) / 3
+
+
+def assert_close(analytic, numeric, scale, what):
+    """``|a - n| <= RTOL * max(|n|, scale)``: relative, with an absolute floor for derivatives that vanish."""
+    err = abs(analytic - numeric)
+    assert err <= RTOL * max(abs(numeric), scale), f"{what}: analytic {analytic!r}, finite difference {numeric!r}"
+
+
+def floor(quantity, params, name):
+    """A derivative scale below which the comparison is absolute: 1e-4 of |Q| per unit of the parameter."""
+    return 1e-4 * abs(quantity) / max(abs(params[name]), 1e-2)
+
+
+def loop_of(params, number=1):
+    return loop(rpcsym.Rotorcraft(params), pilot(number), cxy=params.cxy)
+
+
+# --- the trim --------------------------------------------------------------------------------
+def test_trim_jacobian_against_finite_differences():
+    names = ["ct_sigma", "solidity", "precone", "drag_delta0", "drag_delta2", "lock_number", "nu_beta", "twist",
+             "lift_slope", "nu_zeta"]
+    J = trim_jacobian(P0, names)
+
+    def outputs(p):
+        t = trim(p)
+        return np.array([getattr(t, k) for k in TRIM_OUTPUTS])
+
+    y0 = outputs(P0)
+    for j, n in enumerate(names):
+        num = fd(outputs, P0, n)
+        for r, out in enumerate(TRIM_OUTPUTS):
+            assert_close(J[r, j], num[r], floor(y0[r], P0, n), f"d {out}/d {n}")
+    assert not np.any(J[:, names.index("nu_zeta")])
+
+
+# --- dH_nom/dp -------------------------------------------------------------------------------
+S = 1j * 2 * np.pi * np.array([0.42, 2.19, 12.3])
+
+
+def test_response_derivatives_against_finite_differences():
+    d = response_derivatives(loop_of(P0), S)
+    assert set(d) == set(DEFAULT_PARAMETERS)
+    H0 = loop_of(P0).response(S)
+    for n in DEFAULT_PARAMETERS:
+        num = fd(lambda p: loop_of(p).response(S), P0, n)
+        for k in range(S.size):
+            scale = floor(abs(H0[k]), P0, n)
+            assert abs(d[n][k] - num[k]) <= RTOL * max(abs(num[k]), scale), (n, k, d[n][k], num[k])
+
+
+def test_response_derivative_gearing_closed_form():
+    # cxy = 0: H_nom is proportional to g1c, independent of g1s; cxy enters as G_1S H_YS
+    lp = loop_of(P0)
+    d = response_derivatives(lp, S, ["g1c", "g1s", "cxy"])
+    H = lp.response(S)
+    np.testing.assert_allclose(d["g1c"], H / P0.g1c, rtol=1e-12)
+    assert not np.any(d["g1s"])
+    hys = rpcsym.vehicle_response(lp.vehicle, S)[1]
+    np.testing.assert_allclose(d["cxy"], -pilot(1).response(S) * math.radians(P0.g1s) * hys / 9.81, rtol=1e-10)
+
+
+# --- critical gain at a fixed delay ----------------------------------------------------------
+def crit(p, delay, number=1):
+    return stability_map(loop_of(p, number)).critical_gain(delay)
+
+
+@pytest.mark.parametrize("delay, branch", [(0.1, 1.0), (0.3, 2.0)])
+def test_critical_gain_against_finite_differences(delay, branch):
+    """Two delays with the critical crossing on different branches (0.42 Hz body/pilot, 2.0 Hz lag)."""
+    g = gradient(P0, delay=delay, modes=False)
+    assert g.critical["status"] == "ok"
+    assert g.critical["branch"] == branch
+    c0 = crit(P0, delay)
+    assert g.critical["gain"] == pytest.approx(c0.gain, rel=1e-12)
+    for n in DEFAULT_PARAMETERS:
+        num = fd(lambda p: crit(p, delay).gain, P0, n)
+        assert_close(g.d_critical_gain[n], float(num), floor(c0.gain, P0, n), f"dG_crit/d{n} at {delay} s")
+        numf = fd(lambda p: crit(p, delay).freq_hz, P0, n)
+        assert_close(g.d_critical_freq_hz[n], float(numf), floor(c0.freq_hz, P0, n), f"df_crit/d{n}")
+
+
+def test_critical_gain_gearing_closed_form():
+    # G_crit = 1/|H_nom| with H_nom proportional to g1c (cxy = 0): p/G dG/dp = -1, the frequency does not move
+    g = gradient(P0, delay=0.1, parameters=["g1c", "g1s"], modes=False)
+    assert g.normalised("critical")["g1c"] == pytest.approx(-1.0, rel=1e-12)
+    assert g.d_critical_freq_hz["g1c"] == pytest.approx(0.0, abs=1e-12)
+    assert g.d_critical_gain["g1s"] == 0.0
+
+
+def test_critical_gain_other_pilot_and_rigid_chain():
+    p = P0.replace(cxy=0.3)
+    lp = loop(rpcsym.Rotorcraft(p, residualize=False), pilot(2), cxy=0.3)
+    names = ["nu_zeta", "cxy", "g1s", "omega", "ct_sigma"]
+    g = gradient(lp, delay=0.25, parameters=names, modes=False)
+    assert g.critical["status"] == "ok"
+
+    def G(q):
+        return stability_map(loop(rpcsym.Rotorcraft(q, residualize=False), pilot(2), cxy=q.cxy)).critical_gain(0.25).gain
+
+    for n in names:
+        assert_close(g.d_critical_gain[n], float(fd(G, p, n)), floor(g.critical["gain"], p, n), n)
+
+
+# --- the lowest point of the map -------------------------------------------------------------
+def low(p):
+    gain, delay, freq, status, _, _ = min_point(loop_of(p))
+    assert status == "ok"
+    return np.array([gain, delay, freq])
+
+
+def test_min_point_refinement_agrees_with_the_map():
+    ref = stability_map(loop_of(P0)).min_gain()
+    gain, delay, freq = low(P0)
+    assert gain == pytest.approx(ref.gain, rel=1e-12)
+    assert delay == pytest.approx(ref.delay_s, rel=1e-6)
+    assert freq == pytest.approx(ref.freq_hz, rel=1e-6)
+    # the refined peak is a stationary point of |H_nom| (independent check by a bounded optimiser)
+    lp = loop_of(P0)
+    w = 2 * np.pi * freq
+    res = scipy.optimize.minimize_scalar(lambda x: -abs(lp.response(1j * x)), bounds=(0.99 * w, 1.01 * w),
+                                         method="bounded", options={"xatol": 1e-12})
+    assert res.x == pytest.approx(w, rel=1e-6)
+
+
+def test_min_gain_and_delay_against_finite_differences():
+    g = gradient(P0, modes=False)
+    assert g.min_gain["status"] == "ok"
+    y0 = low(P0)
+    for n in DEFAULT_PARAMETERS:
+        num = fd(low, P0, n)
+        assert_close(g.d_min_gain[n], num[0], floor(y0[0], P0, n), f"dG_min/d{n}")
+        assert_close(g.d_min_delay[n], num[1], floor(y0[1], P0, n), f"dtau_min/d{n}")
+        assert_close(g.d_min_freq_hz[n], num[2], floor(y0[2], P0, n), f"df_min/d{n}")
+
+
+def test_retrim_lock_number_through_the_trim():
+    names = ["lock_number", "nu_beta", "twist", "lift_slope"]
+    frozen = gradient(P0, parameters=names, modes=False)
+    g = gradient(P0, parameters=names, retrim=True, modes=False)
+    for n in names:
+        num = fd(lambda p: low(p)[0], P0, n, retrim=True)
+        assert_close(g.d_min_gain[n], float(num), floor(g.min_gain["gain"], P0, n), f"retrim dG_min/d{n}")
+        assert g.d_min_gain[n] != pytest.approx(frozen.d_min_gain[n], rel=1e-6)
+
+
+# --- modes -----------------------------------------------------------------------------------
+def test_mode_derivatives_against_finite_differences():
+    v = rpcsym.Rotorcraft(P0)
+    ms = v.modes()
+    d = mode_derivatives(v)
+    assert "roll_attitude" not in d and "lag_regressive" in d
+    for name in d:
+        m0 = ms.by_name(name)
+
+        def q(p, name=name):
+            m = rpcsym.Rotorcraft(p).modes().by_name(name)
+            return np.array([m.real, m.imag, m.freq_hz, m.damping])
+
+        for n in DEFAULT_PARAMETERS:
+            num = fd(q, P0, n)
+            a = [d[name]["d_real"][n], d[name]["d_imag"][n], d[name]["d_freq_hz"][n], d[name]["d_damping"][n]]
+            ref = [abs(m0.eigenvalue), abs(m0.eigenvalue), abs(m0.eigenvalue) / (2 * np.pi), 1.0]
+            for k, what in enumerate(("real", "imag", "freq_hz", "damping")):
+                assert_close(a[k], num[k], floor(ref[k], P0, n), f"{name} d{what}/d{n}")
+
+
+def test_lag_damper_raises_the_lag_regressive_damping():
+    d = mode_derivatives(rpcsym.Rotorcraft(P0), ["lag_damping", "g1c"])
+    assert d["lag_regressive"]["d_damping"]["lag_damping"] > 0
+    assert d["lag_regressive"]["d_damping"]["g1c"] == 0.0
+
+
+# --- where the derivative does not exist -----------------------------------------------------
+def test_branch_jump_detected():
+    """Near 0.19 s the critical crossing jumps from 0.35 Hz (branch 1) to the lag branch (2, 2.26 Hz): the lag branch
+    turns (a minimum of its delay) with a gain below G_crit, so a pair of crossings is born there."""
+    lp = loop_of(P0)
+
+    def tau_hat(w):  # branch 2 near 2.26 Hz: the principal value is the one in [0, 2 pi / w)
+        return float(np.mod(np.angle(lp.response(1j * w)) - np.pi, 2 * np.pi) / w)
+
+    def stationary(w):  # d tau_hat / dw = 0  <=>  d arg H / dw = tau_hat
+        return float((lp.derivative(1j * w) / lp.response(1j * w)).real) - tau_hat(w)
+
+    w_turn = scipy.optimize.brentq(stationary, 2 * np.pi * 2.255, 2 * np.pi * 2.275, xtol=1e-14)
+    tau_b = tau_hat(w_turn)
+    assert 0.190 < tau_b < 0.191
+    assert 1 / abs(lp.response(1j * w_turn)) < crit(P0, tau_b - 1e-6).gain  # the newborn pair is below G_crit
+
+    names = ["nu_zeta", "ixx", "g1c"]
+    g = gradient(P0, delay=tau_b, parameters=names, modes=False)
+    assert g.critical["status"] == "branch_jump"
+    assert "jumps" in g.critical["message"]
+    assert all(math.isnan(v) for v in g.d_critical_gain.values())
+    assert g.critical["nearest_jump_s"] == pytest.approx(tau_b, abs=1e-12)
+    # the finite difference across the jump is no derivative at all: G_crit is discontinuous in nu_zeta there
+    x = P0.nu_zeta
+    h = 1e-7 * x
+    up = crit(P0.replace(nu_zeta=x + h), tau_b)
+    dn = crit(P0.replace(nu_zeta=x - h), tau_b)
+    assert {up.branch, dn.branch} == {1.0, 2.0}
+    assert abs(up.gain - dn.gain) > 0.1
+    # short of the jump the derivative is returned (and it is right: see the finite-difference tests), with the
+    # distance to the jump
+    before = gradient(P0, delay=tau_b - 1e-3, parameters=names, modes=False)
+    assert before.critical["status"] == "ok" and before.critical["branch"] == 1.0
+    assert before.critical["nearest_jump_s"] == pytest.approx(tau_b, rel=1e-6)  # an estimate, error O(1e-3^2)
+    num = fd(lambda p: crit(p, tau_b - 1e-3).gain, P0, "nu_zeta")
+    assert_close(before.d_critical_gain["nu_zeta"], float(num), 0.0, "dG_crit/dnu_zeta short of the jump")
+    after = gradient(P0, delay=tau_b + 1e-3, parameters=names, modes=False)
+    assert after.critical["status"] == "ok" and after.critical["branch"] == 2.0
+    num = fd(lambda p: crit(p, tau_b + 1e-3).gain, P0, "nu_zeta")
+    assert_close(after.d_critical_gain["nu_zeta"], float(num), 0.0, "dG_crit/dnu_zeta past the jump")
+
+
+def test_branch_switch_tie_reported():
+    """Two crossings of equal gain (a kink of G_crit): both one-sided derivatives are given, no derivative."""
+    import dataclasses
+
+    g_ok = gradient(P0, delay=0.3, parameters=["nu_zeta"], modes=False)
+    runner = g_ok.critical["runner_up_gain"]
+    # a tolerance wider than the gap between the two lowest crossings makes them a tie
+    tol = 1.01 * (runner - g_ok.critical["gain"]) / g_ok.critical["gain"]
+    g = gradient(P0, delay=0.3, parameters=["nu_zeta"], modes=False, switch_tol=tol)
+    assert g.critical["status"] in ("branch_switch", "branch_jump")
+    if g.critical["status"] == "branch_switch":
+        comp = g.critical["competing"]
+        assert len(comp) >= 2 and math.isnan(g.d_critical_gain["nu_zeta"])
+        assert comp[0]["d_gain"]["nu_zeta"] == pytest.approx(g_ok.d_critical_gain["nu_zeta"], rel=1e-12)
+    assert dataclasses.is_dataclass(g)
+
+
+def test_no_crossing_reported():
+    g = gradient(P0, delay=0.1, parameters=["nu_zeta"], modes=False, f_min_hz=5.0, f_max_hz=6.0, n=50)
+    if g.critical["status"] == "none":
+        assert math.isinf(g.critical["gain"]) and math.isnan(g.d_critical_gain["nu_zeta"])
+    else:  # a crossing in 5-6 Hz: still a valid derivative
+        assert g.critical["status"] in ("ok", "branch_switch", "tangential")
+
+
+def test_bad_input():
+    with pytest.raises(ValueError, match="nu_zet"):
+        gradient(parameters=["nu_zet"])
+    with pytest.raises(ValueError, match="n_blades"):
+        gradient(parameters=["n_blades"])
+    with pytest.raises(ValueError, match="delay"):
+        gradient(delay=-0.1)
+    with pytest.raises(ValueError, match="pilot"):
+        gradient(loop_of(P0), pilot=1)
+
+
+# --- interface -------------------------------------------------------------------------------
+def test_ranked_and_json_shape():
+    g = gradient(P0, delay=0.1)
+    d = g.to_dict()
+    for key in ("critical_gain", "d_critical_gain", "min_gain", "d_min_gain", "d_min_delay", "modes"):
+        assert key in d
+    assert set(d["modes"]["lag_regressive"]) >= {"d_damping", "d_freq_hz"}
+    json.dumps(d, allow_nan=True)
+    rows = g.ranked("min")
+    norm = [abs(r["normalised"]) for r in rows if not math.isnan(r["normalised"])]
+    assert norm == sorted(norm, reverse=True)
+    assert any(r["name"] == "lag_damping" for r in rows)  # value 0: ranked per unit, at the end
+    assert math.isnan(rows[-1]["normalised"]) or not any(math.isnan(r["normalised"]) for r in rows)
+
+
+def test_cli_json_table_and_plot(tmp_path, capsys):
+    out = tmp_path / "tornado.png"
+    assert cli_main(["gradient", "--pilot", "1", "--delay", "0.3", "--set", "nu_zeta=0.7", "--json",
+                     "--out", str(out)]) == 0
+    d = json.loads(capsys.readouterr().out)
+    g = gradient(rpcsym.bo105().replace(nu_zeta=0.7), delay=0.3, modes=False)
+    assert d["critical_gain"] == pytest.approx(g.critical["gain"], rel=1e-12)
+    assert d["d_min_gain"]["lag_damping"] == pytest.approx(g.d_min_gain["lag_damping"], rel=1e-12)
+    assert out.stat().st_size > 1000
+    assert cli_main(["gradient", "--pilot", "1"]) == 0
+    text = capsys.readouterr().out
+    assert "p/G dG/dp" in text and "nu_beta" in text
+    assert cli_main(["gradient", "--pilot", "4"]) == 2
+    assert cli_main(["gradient", "--delay", "-1"]) == 2
+    assert cli_main(["gradient", "--param", "nu_zet"]) == 2
