@@ -483,7 +483,7 @@ class DDecomposition:
 
     def boundary(self, tau_max: float, gain_min: float = 0.0, gain_max: float = np.inf):
         """Branch curves ``(tau_hat_k(w), G_hat(w))`` for drawing, restricted to ``0 <= tau <= tau_max`` and the
-        gain range: a list of ``(tau, G)`` arrays (``nan`` outside)."""
+        gain range: a list of ``(tau, G, w)`` arrays (``tau`` is ``nan`` outside; ``w`` in rad/s)."""
         G = np.exp(-self.logmag)
         sel = (G >= gain_min) & (G <= gain_max)
         if not np.any(sel):
@@ -498,7 +498,7 @@ class DDecomposition:
             t = (base + _TWO_PI * k) / w
             ok = (t >= 0) & (t <= tau_max)
             if np.any(ok):
-                out.append((np.where(ok, t, np.nan), G))
+                out.append((np.where(ok, t, np.nan), G, w))
         return out
 
 
@@ -590,8 +590,30 @@ class CountMap:
     counts: np.ndarray
     decomposition: DDecomposition = field(repr=False)
 
+    def _arrows(self, ax, scale: float, log_gain: bool, per_branch: int = 4) -> None:
+        t0, t1 = float(self.delays.min()), float(self.delays.max())
+        g0, g1 = float(self.gains.min()), float(self.gains.max())
+        fy = (lambda g: (np.log(g) - np.log(g0)) / (np.log(g1) - np.log(g0))) if log_gain else \
+            (lambda g: (g - g0) / (g1 - g0))
+        dd = self.decomposition
+        for tau, G, w in dd.boundary(t1, g0, g1):
+            ok = np.nonzero(np.isfinite(tau) & (tau >= t0) & (G >= g0) & (G <= g1))[0]
+            if ok.size < 3 or t1 <= t0:
+                continue
+            pick = ok[np.linspace(0, ok.size - 1, per_branch + 2).astype(int)[1:-1]]
+            d = crossing_directions(dd.system, w[pick], tau[pick])
+            gx = d.d_real_d_delay * (t1 - t0)
+            gy = d.d_real_d_gain * (G[pick] * (np.log(g1) - np.log(g0)) if log_gain else (g1 - g0))
+            norm = np.hypot(gx, gy)
+            for x, y, ux, uy, nn in zip((tau[pick] - t0) / (t1 - t0), fy(G[pick]), gx, gy, norm):
+                if not nn > 0:
+                    continue
+                ax.annotate("", xy=(x + 0.035 * ux / nn, y + 0.035 * uy / nn), xytext=(x, y),
+                            xycoords="axes fraction", textcoords="axes fraction",
+                            arrowprops=dict(arrowstyle="-|>", color="black", lw=0.8, mutation_scale=8))
+
     def plot(self, ax=None, unit: str = "ms", boundary: bool = True, nominal_gain: float | None = 1.0,
-             points=(), log_gain: bool = True):
+             points=(), log_gain: bool = True, directions: bool = True):
         """Filled map coloured by the count, with the boundary branches.
 
         Parameters
@@ -607,6 +629,9 @@ class CountMap:
             Points to mark (e.g. the simulator PAO).
         log_gain : bool
             Logarithmic gain axis.
+        directions : bool
+            Small arrows on the boundary pointing to the side where a root pair has entered the right
+            half-plane (the gradient of ``Re s`` in the plot, from :func:`crossing_directions`).
 
         Returns
         -------
@@ -634,10 +659,12 @@ class CountMap:
         cb.set_label("unstable closed-loop roots (-)")
         if boundary:
             first = True
-            for t, G in self.decomposition.boundary(float(self.delays.max()), float(self.gains.min()) / 1.5,
+            for t, G, _ in self.decomposition.boundary(float(self.delays.max()), float(self.gains.min()) / 1.5,
                                                      float(self.gains.max()) * 1.5):
                 ax.plot(scale * t, G, color="black", linewidth=0.9, label="stability boundary" if first else None)
                 first = False
+        if boundary and directions:
+            self._arrows(ax, scale, log_gain)
         if nominal_gain is not None:
             ax.axhline(nominal_gain, color="crimson", linewidth=2.4, label=f"nominal gain G_Y = {nominal_gain:g}")
         for p in points:
