@@ -1,0 +1,1039 @@
+"""Batched runtime: state spaces, modes, loop responses, stability maps and critical gains of many cases at once.
+
+A *case* is one parameter set (a row of an array whose columns are :data:`rpcsym.parameters.NAMES`) flown by
+one pilot (a row ``[mu_p, t_z, t_p, xi, w_n]``, see :data:`PILOT_FIELDS`). Everything here works on stacks of
+cases with numpy only, without a Python loop per case in the hot path:
+
+* the matrices come from the generated code evaluated on the whole batch;
+* the hover airframe has no attitude stiffness (the ``alpha_x``, ``alpha_y`` columns of ``K`` are zero), so
+  the attitude angles drive nothing and are dropped: the 10-state system ``[beta_1c, beta_1s, zeta_1c,
+  zeta_1s, dq/dt]`` has the transfer function of the 12-state one (its two zero roots carry no residue).
+  When a batch has attitude stiffness the full 12-state system is used;
+* one batched eigen-decomposition per case gives the modal form ``H_v(s) = sum_i r_i / (s - lambda_i) + d``
+  of the vehicle (seat acceleration per stick input through the gearing), so a frequency response costs
+  ``O(10)`` per frequency and its derivatives ``dH/ds``, ``d^2H/ds^2`` come for free;
+* the stability map of every case lives on its own frequency grid of a common length: log-spaced points plus
+  a cluster around every oscillatory pole (points ``Im lambda + |Re lambda| tan theta``), so lightly damped
+  peaks are resolved without per-case refinement;
+* crossings of the phase condition are bracketed on the grid and solved by batched safeguarded Newton
+  iterations on the continuous branch function (as :meth:`rpcsym.stability.StabilityMap.critical_gain`),
+  tangential crossing pairs from a batched search of the extremum.
+
+Cases the fast path cannot vouch for (ill-conditioned eigenvectors, a phase step above pi/2 between two grid
+points) are recomputed one by one with :func:`rpcsym.stability.stability_map` and counted in
+``fallback``.
+
+Parallel runs over chunks of cases: :func:`critical_gains` with ``workers > 1`` (local processes, BLAS and
+OpenMP threads set to 1) and :mod:`rpcsym.montecarlo` (local processes or a dask cluster).
+"""
+from __future__ import annotations
+
+import math
+import os
+from concurrent.futures import ProcessPoolExecutor
+from contextlib import contextmanager
+from dataclasses import dataclass, field
+from typing import Any, Callable, Iterable, Mapping, Sequence
+
+import numpy as np
+
+from .parameters import MATRIX_PARAMETERS, NAMES, SPEC_BY_NAME, SPECS, unknown_name_error
+from .params import Params, bo105
+from .pilot import G_ACCEL, PILOTS, Pilot
+from .rotorcraft import generated_module
+
+__all__ = [
+    "PILOT_FIELDS", "parameter_array", "pilot_array", "invalid_parameters", "invalid_pilots", "batch_matrices",
+    "batch_state_space", "BatchModes", "batch_modes", "BatchLoop", "BatchMap", "BatchCritical",
+    "critical_gains", "parallel_map", "single_threaded_env",
+]
+
+#: Columns of a pilot array, in order (units: %/g, s, s, fraction of critical, rad/s).
+PILOT_FIELDS: tuple[str, ...] = ("mu_p", "t_z", "t_p", "xi", "w_n")
+
+_COL = {n: i for i, n in enumerate(NAMES)}
+_N_MAT = len(MATRIX_PARAMETERS)
+_TWO_PI = 2.0 * np.pi
+#: Cluster of grid points around each oscillatory pole: ``Im lambda + |Re lambda| tan(theta)``.
+_CLUSTER_THETA = np.linspace(-1.4, 1.4, 9)
+#: Frequencies x cases evaluated per block (bounds the working memory).
+_BLOCK = 32_768
+#: Largest row norm of V^-1 (unit-norm eigenvectors) accepted for the modal form.
+_MAX_VINV = 1e8
+
+
+# ----------------------------------------------------------------------------------------------
+# inputs
+
+
+def parameter_array(params=None, base: Params | None = None, n: int | None = None) -> np.ndarray:
+    """A batch of parameter sets as a float array of shape ``(n, len(NAMES))`` (columns :data:`NAMES`).
+
+    Parameters
+    ----------
+    params : Params, sequence of Params, mapping or ndarray, optional
+        ``Params`` (one case), a sequence of ``Params``, a mapping ``name -> value or array`` (the other
+        parameters from ``base``; arrays broadcast to a common length), or an array ``(n, len(NAMES))``.
+        ``None``: ``base`` itself.
+    base : Params, optional
+        Values of the parameters a mapping does not give (default :func:`rpcsym.bo105`).
+    n : int, optional
+        Number of cases to broadcast a single case to.
+
+    Returns
+    -------
+    ndarray, shape (n, len(NAMES))
+        Not validated: see :func:`invalid_parameters`.
+
+    Raises
+    ------
+    ValueError
+        Unknown parameter names, wrong shapes, non-numeric values.
+    """
+    base = bo105() if base is None else base
+    if params is None:
+        params = base
+    if isinstance(params, Params):
+        P = np.array([params[nm] for nm in NAMES], dtype=float)[None, :]
+    elif isinstance(params, Mapping):
+        for name in params:
+            if name not in SPEC_BY_NAME:
+                raise unknown_name_error(name)
+        try:
+            cols = {k: np.asarray(v, dtype=float) for k, v in params.items()}
+        except (TypeError, ValueError):
+            raise ValueError("params: mapping values must be numbers or arrays of numbers") from None
+        lengths = {c.size for c in cols.values() if c.ndim > 0}
+        if any(c.ndim > 1 for c in cols.values()) or len(lengths) > 1:
+            raise ValueError(f"params: mapping arrays must be 1-D of one common length, got lengths {sorted(lengths)}")
+        size = lengths.pop() if lengths else 1
+        P = np.tile(np.array([base[nm] for nm in NAMES], dtype=float), (size, 1))
+        for k, c in cols.items():
+            P[:, _COL[k]] = c
+    elif isinstance(params, np.ndarray) or (isinstance(params, Sequence) and params and
+                                            not isinstance(params[0], Params)):
+        P = np.array(params, dtype=float)
+        if P.ndim == 1:
+            P = P[None, :]
+        if P.ndim != 2 or P.shape[1] != len(NAMES):
+            raise ValueError(f"params: expected an array of shape (n, {len(NAMES)}) (columns rpcsym.parameters.NAMES), "
+                             f"got {P.shape}")
+    elif isinstance(params, Iterable):
+        rows = list(params)
+        if not rows or not all(isinstance(p, Params) for p in rows):
+            raise ValueError("params: expected Params, a sequence of Params, a mapping or an array")
+        P = np.array([[p[nm] for nm in NAMES] for p in rows], dtype=float)
+    else:
+        raise ValueError(f"params: expected Params, a sequence of Params, a mapping or an array, "
+                         f"got {type(params).__name__}")
+    if n is not None:
+        if P.shape[0] == 1:
+            P = np.repeat(P, n, axis=0)
+        elif P.shape[0] != n:
+            raise ValueError(f"params: {P.shape[0]} cases where {n} are expected")
+    return P
+
+
+def pilot_array(pilots=1, n: int | None = None) -> np.ndarray:
+    """A batch of pilots as an array ``(n, 5)`` with columns :data:`PILOT_FIELDS`.
+
+    Parameters
+    ----------
+    pilots : int, Pilot, sequence of Pilot, mapping or ndarray
+        A pilot number of Table 1 (1, 2, 3), a :class:`rpcsym.Pilot`, a sequence of them, a mapping
+        ``field -> value or array`` (fields :data:`PILOT_FIELDS`, missing ones from pilot 1) or an array
+        ``(n, 5)``.
+    n : int, optional
+        Number of cases to broadcast a single pilot to.
+
+    Raises
+    ------
+    ValueError
+        Unknown pilot number or field, wrong shape.
+    """
+    if isinstance(pilots, (int, np.integer)) and not isinstance(pilots, bool):
+        if int(pilots) not in PILOTS:
+            raise ValueError(f"pilot number: {pilots!r} is not one of 1, 2, 3 (Table 1)")
+        pilots = PILOTS[int(pilots)]
+    if isinstance(pilots, Pilot):
+        Q = np.array([[getattr(pilots, f) for f in PILOT_FIELDS]], dtype=float)
+    elif isinstance(pilots, Mapping):
+        for k in pilots:
+            if k not in PILOT_FIELDS:
+                raise ValueError(f"pilot field {k!r} is not one of {', '.join(PILOT_FIELDS)}")
+        cols = {k: np.asarray(v, dtype=float) for k, v in pilots.items()}
+        lengths = {c.size for c in cols.values() if c.ndim > 0}
+        if len(lengths) > 1:
+            raise ValueError(f"pilots: mapping arrays must have one common length, got {sorted(lengths)}")
+        size = lengths.pop() if lengths else 1
+        Q = np.tile(np.array([getattr(PILOTS[1], f) for f in PILOT_FIELDS]), (size, 1))
+        for k, c in cols.items():
+            Q[:, PILOT_FIELDS.index(k)] = c
+    elif isinstance(pilots, Sequence) and pilots and all(isinstance(p, Pilot) for p in pilots):
+        Q = np.array([[getattr(p, f) for f in PILOT_FIELDS] for p in pilots], dtype=float)
+    else:
+        Q = np.array(pilots, dtype=float)
+        if Q.ndim == 1:
+            Q = Q[None, :]
+        if Q.ndim != 2 or Q.shape[1] != len(PILOT_FIELDS):
+            raise ValueError(f"pilots: expected shape (n, {len(PILOT_FIELDS)}) with columns {', '.join(PILOT_FIELDS)}, "
+                             f"got {Q.shape}")
+    if n is not None:
+        if Q.shape[0] == 1:
+            Q = np.repeat(Q, n, axis=0)
+        elif Q.shape[0] != n:
+            raise ValueError(f"pilots: {Q.shape[0]} pilots where {n} cases are expected")
+    return Q
+
+
+def invalid_parameters(P: np.ndarray) -> tuple[np.ndarray, list[str]]:
+    """Which rows of a parameter array are not valid parameter sets.
+
+    The checks of :func:`rpcsym.parameters.validate_value` (finite, range, whole number, ``nu_zeta`` away from
+    1/rev) and of :func:`rpcsym.rotorcraft.check_blade_geometry`, vectorised.
+
+    Returns
+    -------
+    bad : ndarray of bool, shape (n,)
+    reasons : list of str
+        One message per kind of violation found (for reports).
+    """
+    P = np.asarray(P, dtype=float)
+    bad = ~np.all(np.isfinite(P), axis=1)
+    reasons = ["non-finite values"] if bad.any() else []
+    with np.errstate(invalid="ignore"):
+        for spec in SPECS:
+            x = P[:, _COL[spec.name]]
+            b = np.zeros(x.size, dtype=bool)
+            if spec.lower is not None:
+                b |= (x < spec.lower) | ((x == spec.lower) if spec.lower_open else False)
+            if spec.upper is not None:
+                b |= (x > spec.upper) | ((x == spec.upper) if spec.upper_open else False)
+            if spec.integer:
+                b |= x != np.round(x)
+            if spec.name == "nu_zeta":
+                b |= np.abs(x - 1.0) < 1e-3
+            if b.any():
+                reasons.append(f"{spec.name} outside {spec.range_text()} in {int(b.sum())} case(s)")
+            bad |= b
+        m, R, inertia = P[:, _COL["blade_mass"]], P[:, _COL["radius"]], P[:, _COL["blade_flap_inertia"]]
+        disc = 12 * inertia / m - 3 * R**2
+        geo = (disc < 0) | ~((0.99 * m * R**2 / 3 <= inertia) & (inertia < m * R**2))
+        r0 = (-R + np.sqrt(np.maximum(disc, 0.0))) / 2
+        geo |= r0 >= P[:, _COL["lag_hinge_offset"]] * R
+    geo &= ~bad
+    if geo.any():
+        reasons.append(f"blade geometry (blade_mass, blade_flap_inertia, radius, lag_hinge_offset) inconsistent in "
+                       f"{int(geo.sum())} case(s)")
+    return bad | geo, reasons
+
+
+def invalid_pilots(Q: np.ndarray) -> np.ndarray:
+    """Rows of a pilot array outside the ranges of :class:`rpcsym.Pilot` (``mu_p, t_p, xi, w_n > 0``, ``t_z >= 0``,
+    ``xi <= 5``)."""
+    Q = np.asarray(Q, dtype=float)
+    with np.errstate(invalid="ignore"):
+        ok = np.all(np.isfinite(Q), axis=1) & (Q[:, 0] > 0) & (Q[:, 1] >= 0) & (Q[:, 2] > 0) & (Q[:, 3] > 0) \
+            & (Q[:, 3] <= 5) & (Q[:, 4] > 0)
+    return ~ok
+
+
+def _checked(P: np.ndarray, Q: np.ndarray | None = None) -> None:
+    bad, reasons = invalid_parameters(P)
+    if bad.any():
+        i = int(np.flatnonzero(bad)[0])
+        raise ValueError(f"params: {int(bad.sum())} invalid case(s), first row {i}: {'; '.join(reasons)}")
+    if Q is not None:
+        badq = invalid_pilots(Q)
+        if badq.any():
+            i = int(np.flatnonzero(badq)[0])
+            raise ValueError(f"pilots: {int(badq.sum())} invalid pilot(s), first row {i}: allowed mu_p > 0, t_z >= 0, "
+                             f"t_p > 0, 0 < xi <= 5, w_n > 0")
+
+
+# ----------------------------------------------------------------------------------------------
+# matrices, state space, modes
+
+
+def batch_matrices(params, residualize: bool = True):
+    """``M, C, K, B, D`` of every case (shapes ``(n, 6, 6)`` x3, ``(n, 6, 2)``, ``(n, 1, 6)``)."""
+    P = parameter_array(params)
+    return generated_module(bool(residualize)).matrices(P[:, :_N_MAT])
+
+
+def batch_state_space(params, residualize: bool = True):
+    """:meth:`rpcsym.Rotorcraft.state_space` of every case: ``A (n,12,12), B (n,12,2), C (n,1,12), D (n,1,2)``."""
+    P = parameter_array(params)
+    M, C, K, B, D = batch_matrices(P, residualize)
+    omega, radius = P[:, _COL["omega"], None, None], P[:, _COL["radius"], None, None]
+    n = M.shape[-1]
+    MK, MC, MB = np.linalg.solve(M, K), np.linalg.solve(M, C), np.linalg.solve(M, B)
+    A = np.zeros((P.shape[0], 2 * n, 2 * n))
+    A[:, :n, n:] = np.eye(n)
+    A[:, n:, :n] = -omega**2 * MK
+    A[:, n:, n:] = -omega * MC
+    Bs = np.zeros((P.shape[0], 2 * n, B.shape[-1]))
+    Bs[:, n:] = omega**2 * MB
+    return A, Bs, radius * D @ A[:, n:], radius * D @ Bs[:, n:]
+
+
+def _first_order(P: np.ndarray, residualize: bool):
+    """Reduced first-order form: ``A (n,m,m)``, ``B (n,m,2)``, ``C (n,1,m)``, ``D (n,1,2)``, the diagonal of M,
+    and whether the attitude angles were dropped (``m = 10``) or not (``m = 12``)."""
+    M, C, K, B, D = generated_module(bool(residualize)).matrices(P[:, :_N_MAT])
+    omega, radius = P[:, _COL["omega"], None, None], P[:, _COL["radius"], None, None]
+    nc = P.shape[0]
+    MK, MC, MB = np.linalg.solve(M, K), np.linalg.solve(M, C), np.linalg.solve(M, B)
+    kscale = np.abs(K).max(initial=0.0)
+    reduced = bool(np.abs(K[:, :, 4:6]).max(initial=0.0) <= 1e-13 * max(kscale, 1.0))
+    npos = 4 if reduced else 6
+    m = npos + 6
+    A = np.zeros((nc, m, m))
+    A[:, :npos, npos:npos + npos] = np.eye(npos)
+    A[:, npos:, :npos] = -omega**2 * MK[:, :, :npos]
+    A[:, npos:, npos:] = -omega * MC
+    Bs = np.zeros((nc, m, 2))
+    Bs[:, npos:] = omega**2 * MB
+    Cs = radius * D @ A[:, npos:]
+    Ds = radius * D @ Bs[:, npos:]
+    return A, Bs, Cs, Ds, np.abs(np.diagonal(M, axis1=1, axis2=2)), reduced
+
+
+#: Oscillatory reference names of :mod:`rpcsym.modes` (assigned by the batched rule) and the real ones.
+_OSC_NAMES = ("flap_regressive", "lag_regressive", "lag_progressive", "flap_progressive")
+_REAL_NAMES = ("pitch_subsidence", "roll_subsidence")
+
+
+@dataclass(frozen=True, eq=False)
+class BatchModes:
+    """Eigenvalues of many vehicles with the reference names of :mod:`rpcsym.modes`.
+
+    Attributes
+    ----------
+    eigenvalues : ndarray, complex, shape (n, 12)
+        Every eigenvalue (rad/s) of each vehicle's 12-state system (the two attitude roots are exact zeros when
+        the airframe has no attitude stiffness); unordered.
+    named : dict
+        ``name -> (n,) complex``: the eigenvalue (``Im >= 0`` member) carrying each reference name of
+        :data:`rpcsym.modes.MODE_NAMES` except the attitude roots, ``nan`` where no mode takes the name
+        (the naming rule of :mod:`rpcsym.modes`, rules 1-5, vectorised; ``body_oscillatory`` joins when the
+        subsidences coalesced).
+    least_damped : ndarray, complex, shape (n,)
+        The oscillatory eigenvalue (``Im > 0``) of smallest damping ratio.
+    """
+
+    eigenvalues: np.ndarray
+    named: dict = field(repr=False)
+    least_damped: np.ndarray = field(repr=False)
+
+    def freq_hz(self, name: str) -> np.ndarray:
+        """``|Im lambda| / 2 pi`` of a named mode (Hz; ``nan`` where absent)."""
+        return np.abs(self._get(name).imag) / _TWO_PI
+
+    def damping(self, name: str) -> np.ndarray:
+        """Damping ratio ``-Re lambda / |lambda|`` of a named mode (``nan`` where absent)."""
+        lam = self._get(name)
+        with np.errstate(invalid="ignore", divide="ignore"):
+            return -lam.real / np.abs(lam)
+
+    def _get(self, name: str) -> np.ndarray:
+        try:
+            return self.named[name]
+        except KeyError:
+            raise ValueError(f"mode name {name!r} is not one of {', '.join(self.named)}") from None
+
+
+def _perm_assign(S: np.ndarray) -> np.ndarray:
+    """Optimal one-to-one assignment of modes (axis 1) to names (axis 2) for every case, by enumeration.
+
+    ``S`` has shape ``(n, k, k)`` (pad with a large negative number); returns ``(n, k)``: the mode index given to
+    each name.
+    """
+    import itertools
+
+    k = S.shape[1]
+    perms = np.array(list(itertools.permutations(range(k))), dtype=np.intp)  # perms[p, j]: mode of name j
+    total = np.zeros((S.shape[0], perms.shape[0]))
+    for j in range(k):
+        total += S[:, perms[:, j], j]
+    return perms[np.argmax(total, axis=1)]
+
+
+def _modal_content(V: np.ndarray, lam: np.ndarray, weights: np.ndarray, reduced: bool):
+    """Displacement part ``q`` (n, modes, 6) of eigenvectors of the first-order system."""
+    if reduced:
+        with np.errstate(divide="ignore", invalid="ignore"):
+            q = V[:, 4:, :] / lam[:, None, :]  # q = (dq/dt) / lambda for lambda != 0
+    else:
+        q = V[:, :6, :]
+    q = np.moveaxis(q, 1, 2)  # (n, modes, 6)
+    e = weights[:, None, :] * np.abs(q) ** 2
+    tot = e.sum(axis=2, keepdims=True)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        p = e / tot
+    return q, p
+
+
+def batch_modes(params, residualize: bool = True, min_score: float = 0.05) -> BatchModes:
+    """Eigenvalues and the named rotor and subsidence modes of many vehicles.
+
+    Parameters
+    ----------
+    params : see :func:`parameter_array`
+    residualize : bool
+        Model variant (as :class:`rpcsym.Rotorcraft`).
+    min_score : float
+        Smallest assignment score accepted for a name (as :func:`rpcsym.modes.compute_modes`).
+
+    Returns
+    -------
+    BatchModes
+
+    Notes
+    -----
+    Participation, whirl and scores follow rules 2-4 of :mod:`rpcsym.modes`; the one-to-one assignment (rule 5)
+    is an exhaustive search over the (at most 5!) permutations, vectorised over the cases. Left-over names
+    (rule 6) are not produced.
+    """
+    P = parameter_array(params)
+    _checked(P)
+    A, _, _, _, weights, reduced = _first_order(P, residualize)
+    lam, V = np.linalg.eig(A)
+    nc, m = lam.shape
+    omega = P[:, _COL["omega"]]
+    scale = np.abs(lam).max(axis=1, keepdims=True)
+    zero = np.abs(lam) <= 1e-5 * omega[:, None]
+    if reduced:
+        full = np.concatenate([lam, np.zeros((nc, 2), dtype=complex)], axis=1)
+    else:
+        full = lam
+    q, p = _modal_content(V, lam, weights, reduced)
+    flap, lag = p[..., 0] + p[..., 1], p[..., 2] + p[..., 3]
+    roll, pitch = p[..., 4], p[..., 5]
+    body = roll + pitch
+    is_real = (np.abs(lam.imag) <= 1e-9 * np.abs(lam)) & ~zero
+    is_osc = (lam.imag > 0) & ~is_real & ~zero
+    fwd = {g: np.abs(q[..., c] + 1j * q[..., s]) ** 2 for g, (c, s) in (("flap", (0, 1)), ("lag", (2, 3)))}
+    bwd = {g: np.abs(q[..., c] - 1j * q[..., s]) ** 2 for g, (c, s) in (("flap", (0, 1)), ("lag", (2, 3)))}
+    content = flap + lag
+    share = {"flap": flap, "lag": lag}
+    neg = -1e6
+    # --- oscillatory block: up to 5 modes per case, names 4 (+ body_oscillatory) -------------------------
+    k_osc = max(int(is_osc.sum(axis=1).max(initial=0)), 5)
+    order = np.argsort(~is_osc, axis=1, kind="stable")[:, :k_osc]  # oscillatory modes first
+    take = lambda a: np.take_along_axis(a, order, axis=1)  # noqa: E731
+    osc_ok = take(is_osc)
+    n_real = is_real.sum(axis=1)
+    coalesced = (np.maximum(0, 2 - n_real) // 2) > 0
+    names = list(_OSC_NAMES) + ["body_oscillatory"]
+    kk = max(k_osc, len(names))
+    S = np.full((nc, kk, kk), neg)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        for j, name in enumerate(_OSC_NAMES):
+            group, _, kind = name.partition("_")
+            f, b = take(fwd[group]), take(bwd[group])
+            prog = np.where(take(lam.imag) > omega[:, None], np.where(f + b > 0, f / (f + b), 0.5), 0.0)
+            direction = prog if kind == "progressive" else 1.0 - prog
+            c = take(content)
+            frac = np.where(c > 0, take(share[group]) / c, 0.0) * direction
+            sc = frac * (0.8 + 0.2 * c)
+            S[:, :k_osc, j] = np.where(osc_ok & (c >= min_score), sc, neg)
+        bd = take(body)
+        csc = bd * (1.0 - np.abs(take(lam.imag)) / np.abs(take(lam)))
+        S[:, :k_osc, 4] = np.where(osc_ok & (bd >= min_score) & coalesced[:, None], csc, neg)
+    choice = _perm_assign(S)
+    named: dict[str, np.ndarray] = {}
+    lam_sorted = take(lam)
+    for j, name in enumerate(names):
+        idx = np.minimum(choice[:, j], k_osc - 1)
+        sc = S[np.arange(nc), choice[:, j], j]
+        ok = (choice[:, j] < k_osc) & (sc >= min_score)
+        val = lam_sorted[np.arange(nc), idx]
+        named[name] = np.where(ok, val, complex(np.nan, np.nan))
+    # --- real block: the two subsidences, by the roll / pitch fraction of the airframe motion -------------
+    kr = max(int(is_real.sum(axis=1).max(initial=0)), 2)
+    order_r = np.argsort(~is_real, axis=1, kind="stable")[:, :kr]
+    tr = lambda a: np.take_along_axis(a, order_r, axis=1)  # noqa: E731
+    real_ok, bdr = tr(is_real), tr(body)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        frac_roll = np.where(bdr > 0, tr(roll) / bdr, 0.0)
+    score_r = {"roll_subsidence": (0.5 + 0.5 * frac_roll) * (0.8 + 0.2 * bdr),
+               "pitch_subsidence": (0.5 + 0.5 * (1.0 - frac_roll)) * (0.8 + 0.2 * bdr)}
+    kkr = max(kr, 2)
+    Sr = np.full((nc, kkr, kkr), neg)
+    for j, name in enumerate(_REAL_NAMES):
+        Sr[:, :kr, j] = np.where(real_ok & (bdr >= min_score), score_r[name], neg)
+    if kkr <= 6:
+        choice_r = _perm_assign(Sr)
+    else:  # many real roots (rare): best for each name, pitch first
+        choice_r = np.zeros((nc, kkr), dtype=np.intp)
+        choice_r[:, 0] = np.argmax(Sr[:, :, 0], axis=1)
+        Sr1 = Sr[:, :, 1].copy()
+        Sr1[np.arange(nc), choice_r[:, 0]] = neg
+        choice_r[:, 1] = np.argmax(Sr1, axis=1)
+    lam_r = tr(lam)
+    for j, name in enumerate(_REAL_NAMES):
+        idx = np.minimum(choice_r[:, j], kr - 1)
+        sc = Sr[np.arange(nc), choice_r[:, j], j]
+        ok = (choice_r[:, j] < kr) & (sc >= min_score)
+        named[name] = np.where(ok, lam_r[np.arange(nc), idx].real + 0j, complex(np.nan, np.nan))
+    with np.errstate(divide="ignore", invalid="ignore"):
+        damp = np.where(is_osc, -lam.real / np.abs(lam), np.inf)
+    j = np.argmin(damp, axis=1)
+    least = np.where(np.isfinite(damp[np.arange(nc), j]), lam[np.arange(nc), j], complex(np.nan, np.nan))
+    del scale
+    return BatchModes(full, named, least)
+
+
+# ----------------------------------------------------------------------------------------------
+# loop
+
+
+class BatchLoop:
+    """The loop ``H_nom(s)`` of many cases (vehicle + pilot + gearing), in modal form.
+
+    Parameters
+    ----------
+    params : see :func:`parameter_array`
+        Vehicle parameters (the gearings ``g1c``, ``g1s`` and the cross-coupling ``cxy`` are columns too).
+    pilots : see :func:`pilot_array`
+        Default pilot 1.
+    cxy : float or array_like, optional
+        Cross-coupling ``C_XY`` of Eq. 10; default the ``cxy`` column of ``params`` (nominally 0, like
+        :func:`rpcsym.loop`'s default).
+    residualize : bool
+        Model variant.
+    check : bool
+        Validate the parameter and pilot rows (``ValueError`` naming the first bad row).
+
+    Attributes
+    ----------
+    n : int
+        Number of cases.
+    poles : ndarray, complex, shape (n, m)
+        Vehicle poles (rad/s) of the modal form (``m = 10``, the attitude roots dropped, or 12).
+    open_loop_unstable : ndarray of bool
+        Cases with a vehicle pole in the right half-plane (``Re > 1e-9 max(1, |pole|)``; the pilot is stable).
+    ill_conditioned : ndarray of bool
+        Cases whose eigenvector matrix is too ill-conditioned for the modal form (evaluate them one by one).
+    """
+
+    def __init__(self, params, pilots=1, cxy=None, residualize: bool = True, check: bool = True):
+        P = parameter_array(params)
+        n = P.shape[0]
+        Q = pilot_array(pilots, n)
+        if check:
+            _checked(P, Q)
+        self.params, self.pilots, self.residualize, self.n = P, Q, bool(residualize), n
+        self.cxy = P[:, _COL["cxy"]].copy() if cxy is None else np.broadcast_to(np.asarray(cxy, float), (n,)).copy()
+        A, B, C, D, _, self.reduced = _first_order(P, residualize)
+        lam, V = np.linalg.eig(A)
+        Vinv = np.linalg.inv(V)
+        gear = np.stack([np.radians(P[:, _COL["g1c"]]), self.cxy * np.radians(P[:, _COL["g1s"]])], axis=1)
+        b = np.einsum("nij,njk,nk->ni", Vinv, B, gear)
+        c = np.einsum("nj,nji->ni", C[:, 0, :], V)
+        self.poles = lam
+        self.residues = c * b
+        self.feedthrough = np.einsum("nk,nk->n", D[:, 0, :], gear)
+        # transmission zeros of the vehicle through the gearing: eig(A - B_g C / D_g) (D_g != 0: acceleration)
+        Bg = np.einsum("njk,nk->nj", B, gear)
+        dg = np.where(self.feedthrough != 0, self.feedthrough, 1.0)
+        zeros = np.linalg.eigvals(A - Bg[:, :, None] * C[:, 0, None, :] / dg[:, None, None])
+        self.zeros = np.where((self.feedthrough != 0)[:, None], zeros, complex(np.nan, np.nan))
+        self.ill_conditioned = np.linalg.norm(Vinv, axis=2).max(axis=1) > _MAX_VINV
+        self.open_loop_unstable = (lam.real > 1e-9 * np.maximum(1.0, np.abs(lam).max(axis=1, keepdims=True))).any(1)
+
+    def __repr__(self) -> str:
+        return f"BatchLoop({self.n} cases, {'residualized' if self.residualize else 'rigid'})"
+
+    # --- evaluation ---------------------------------------------------------------------------------
+    def _eval(self, s: np.ndarray, rows=slice(None), order: int = 0):
+        """``H_nom`` at ``s`` (shape (r, k) or (r,), one row per selected case) and, with ``order`` 1 or 2, the
+        log-derivatives ``L1 = H'/H`` and ``L2 = dL1/ds``."""
+        lam, res = self.poles[rows], self.residues[rows]
+        ex = (slice(None),) + (None,) * (s.ndim - 1)
+        Hv = np.empty(s.shape, dtype=complex)
+        Hv[...] = self.feedthrough[rows][ex]
+        buf = np.empty_like(Hv)
+        if order:
+            d1 = np.zeros_like(Hv)
+            d2 = np.zeros_like(Hv) if order > 1 else None
+            t = np.empty_like(Hv)
+        for i in range(lam.shape[1]):
+            np.subtract(s, lam[:, i][ex], out=buf)
+            if not order:
+                np.divide(res[:, i][ex], buf, out=buf)
+                Hv += buf
+                continue
+            np.divide(1.0, buf, out=t)
+            np.multiply(res[:, i][ex], t, out=buf)
+            Hv += buf
+            buf *= t
+            d1 -= buf
+            if order > 1:
+                buf *= t
+                buf *= 2.0
+                d2 += buf
+        Q = self.pilots[rows]
+        mu, tz, tp, xi, wn = (Q[:, j][ex] for j in range(5))
+        lead, lag = s * tz + 1.0, s * tp + 1.0
+        x = s / wn
+        quad = x * x + 2.0 * xi * x + 1.0
+        H = mu * lead / (lag * quad) * Hv / G_ACCEL  # -H_PP Hv / g with H_PP = -mu lead / (lag quad)
+        if not order:
+            return H
+        dquad = (2.0 * x + 2.0 * xi) / wn
+        a, b_, c_ = tz / lead, tp / lag, dquad / quad
+        lv1 = d1 / Hv
+        L1 = a - b_ - c_ + lv1
+        if order == 1:
+            return H, L1, None
+        L2 = -a * a + b_ * b_ - (2.0 / (wn * wn) / quad - c_ * c_) + (d2 / Hv - lv1 * lv1)
+        return H, L1, L2
+
+    def response(self, s) -> np.ndarray:
+        """``H_nom(s)`` of every case: ``s`` of shape (k,) (common) or (n, k); returns (n, k)."""
+        s = np.asarray(s, dtype=complex)
+        if s.ndim == 1:
+            s = np.broadcast_to(s, (self.n, s.size))
+        if s.ndim != 2 or s.shape[0] != self.n:
+            raise ValueError(f"s: expected shape (k,) or ({self.n}, k), got {s.shape}")
+        out = np.empty(s.shape, dtype=complex)
+        step = max(1, _BLOCK // max(1, s.shape[1]))
+        with np.errstate(divide="ignore", invalid="ignore"):
+            for a in range(0, self.n, step):
+                out[a:a + step] = self._eval(s[a:a + step], slice(a, a + step))
+        return out
+
+    def frequency_response(self, w_rad_s, delay: float = 0.0) -> np.ndarray:
+        """``H_nom(jw) exp(-j w delay)`` of every case at real frequencies (rad/s); returns (n, k)."""
+        w = np.asarray(w_rad_s, dtype=float)
+        if not np.all(np.isfinite(w)):
+            raise ValueError("w_rad_s: frequencies must be finite (rad/s)")
+        if not (math.isfinite(delay) and delay >= 0):
+            raise ValueError(f"delay: value {delay!r} outside the allowed range [0, inf) (s)")
+        H = self.response(1j * w)
+        return H * np.exp(-1j * w * delay) if delay else H
+
+    def case(self, i: int):
+        """Case ``i`` as a single-case :class:`rpcsym.loop.Loop` (for checks and fallbacks)."""
+        from .loop import loop
+        from .rotorcraft import Rotorcraft
+
+        params = Params(dict(zip(NAMES, self.params[i].tolist())))
+        pil = Pilot(*self.pilots[i].tolist(), name=f"case {i}")
+        return loop(Rotorcraft(params, self.residualize), pil, cxy=float(self.cxy[i]))
+
+
+# ----------------------------------------------------------------------------------------------
+# stability map of many cases
+
+
+@dataclass(frozen=True, eq=False)
+class BatchCritical:
+    """Critical gains of many cases at common delays, and the lowest point of each map.
+
+    Attributes
+    ----------
+    delay_s : ndarray, shape (d,)
+    gain, freq_hz, branch : ndarray, shape (n, d)
+        As :class:`rpcsym.stability.CriticalGain` (``inf`` / ``nan`` where no branch reaches the delay).
+    min_gain, min_delay_s, min_freq_hz : ndarray, shape (n,)
+        :meth:`rpcsym.stability.StabilityMap.min_gain` of each case.
+    open_loop_unstable : ndarray of bool, shape (n,)
+    fallback : ndarray of bool, shape (n,)
+        Cases computed one by one by :func:`rpcsym.stability.stability_map`.
+    """
+
+    delay_s: np.ndarray
+    gain: np.ndarray
+    freq_hz: np.ndarray
+    branch: np.ndarray
+    min_gain: np.ndarray
+    min_delay_s: np.ndarray
+    min_freq_hz: np.ndarray
+    open_loop_unstable: np.ndarray
+    fallback: np.ndarray
+
+    FIELDS = ("gain", "freq_hz", "branch", "min_gain", "min_delay_s", "min_freq_hz", "open_loop_unstable",
+              "fallback")
+
+    def to_dict(self) -> dict[str, np.ndarray]:
+        """Arrays by name (``delay_s`` and :attr:`FIELDS`)."""
+        d = {"delay_s": self.delay_s}
+        d.update({k: getattr(self, k) for k in self.FIELDS})
+        return d
+
+    @classmethod
+    def concatenate(cls, parts: Sequence["BatchCritical"]) -> "BatchCritical":
+        """Join results of consecutive chunks of cases."""
+        return cls(parts[0].delay_s, *(np.concatenate([getattr(p, k) for p in parts]) for k in cls.FIELDS))
+
+
+def _safeguarded_newton(fn, a, b, fa, fb, tol, max_iter: int = 40):
+    """Roots of ``fn`` in brackets ``[a, b]`` with ``fa, fb`` of opposite signs (vectorised).
+
+    ``fn(x, sel) -> (f, f')`` for the active entries ``sel``. Newton steps, bisection when a step leaves the
+    bracket. Returns ``x``.
+    """
+    a, b, fa, fb = (np.array(v, dtype=float) for v in (a, b, fa, fb))
+    with np.errstate(divide="ignore", invalid="ignore"):
+        x = (a * fb - b * fa) / (fb - fa)
+    x = np.where((x > a) & (x < b), x, 0.5 * (a + b))
+    active = np.ones(a.size, dtype=bool)
+    for _ in range(max_iter):
+        sel = np.flatnonzero(active)
+        if sel.size == 0:
+            break
+        xs = x[sel]
+        f, fp = fn(xs, sel)
+        left = np.sign(f) == np.sign(fa[sel])
+        a[sel] = np.where(left, xs, a[sel])
+        fa[sel] = np.where(left, f, fa[sel])
+        b[sel] = np.where(left, b[sel], xs)
+        fb[sel] = np.where(left, fb[sel], f)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            xn = xs - f / fp
+        A, B = a[sel], b[sel]
+        xn = np.where((xn > A) & (xn < B) & np.isfinite(xn), xn, 0.5 * (A + B))
+        done = (np.abs(f) <= tol[sel]) | (B - A <= 4e-16 * B) | (np.abs(xn - xs) <= 2e-16 * xs)
+        x[sel] = np.where(done, xs, xn)
+        active[sel[done]] = False
+    return x
+
+
+class BatchMap:
+    """The stability maps of the cases of a :class:`BatchLoop`, each on its own frequency grid.
+
+    Parameters
+    ----------
+    loop : BatchLoop
+    f_min_hz, f_max_hz : float
+        Frequency range (Hz); crossings outside it are not found (as :func:`rpcsym.stability.stability_map`).
+    n : int
+        Log-spaced frequencies common to all cases; every case adds 9 points around each oscillatory pole and
+        each oscillatory transmission zero of the vehicle.
+
+    Attributes
+    ----------
+    omega : ndarray, shape (n_cases, N)
+        Sorted grid of each case (rad/s).
+    response : ndarray, complex, shape (n_cases, N)
+    phase : ndarray, shape (n_cases, N)
+        Unwrapped phase (principal value at ``f_min_hz``, as the single-case map).
+    unresolved : ndarray of bool
+        Cases with a phase step above pi/2 between two grid points (left to the single-case map).
+    """
+
+    def __init__(self, loop: BatchLoop, f_min_hz: float = 0.1, f_max_hz: float = 20.0, n: int = 600):
+        if not (math.isfinite(f_min_hz) and f_min_hz > 0):
+            raise ValueError(f"f_min_hz: value {f_min_hz!r} outside the allowed range (0, inf) (Hz)")
+        if not (math.isfinite(f_max_hz) and f_max_hz > f_min_hz):
+            raise ValueError(f"f_max_hz: value {f_max_hz!r} must be finite and exceed f_min_hz = {f_min_hz!r}")
+        if int(n) < 2:
+            raise ValueError(f"n: value {n!r} outside the allowed range [2, inf)")
+        self.loop = loop
+        wmin, wmax = _TWO_PI * f_min_hz, _TWO_PI * f_max_hz
+        base = _TWO_PI * np.geomspace(f_min_hz, f_max_hz, int(n))
+        lam = np.concatenate([loop.poles, loop.zeros], axis=1)
+        osc = lam.imag > 0
+        sig = np.abs(lam.real)
+        pts = lam.imag[:, :, None] + sig[:, :, None] * np.tan(_CLUSTER_THETA)
+        pts = np.where(osc[:, :, None] & (pts > wmin) & (pts < wmax), pts, wmax).reshape(lam.shape[0], -1)
+        w = np.sort(np.concatenate([np.broadcast_to(base, (lam.shape[0], base.size)), pts], axis=1), axis=1)
+        H = loop.response(1j * w)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            step = np.angle(H[:, 1:] / H[:, :-1])
+        step = np.where(w[:, 1:] > w[:, :-1], step, 0.0)
+        bad = ~np.all(np.isfinite(H), axis=1) | np.any(H == 0, axis=1) | ~np.all(np.isfinite(step), axis=1)
+        self.unresolved = bad | (np.abs(np.nan_to_num(step)).max(axis=1, initial=0.0) > 0.5 * np.pi)
+        step = np.nan_to_num(step)
+        self.omega, self.response = w, H
+        self.phase = np.angle(H[:, :1]) + np.concatenate([np.zeros((w.shape[0], 1)), np.cumsum(step, axis=1)], axis=1)
+        self.gain = 1.0 / np.abs(H)
+        self.f_min_hz, self.f_max_hz, self.n = float(f_min_hz), float(f_max_hz), int(n)
+        self._slopes = None
+        self._cw = None
+
+    # --- continuous branch function ------------------------------------------------------------------
+    def _phase_at(self, x, rows, ref, order=1):
+        if order:
+            H, L1, L2 = self.loop._eval(1j * x, rows, order=order)
+        else:
+            H, L1, L2 = self.loop._eval(1j * x, rows), None, None
+        ph = self.phase[rows, ref] + np.angle(H / self.response[rows, ref])
+        return ph, H, L1, L2
+
+    def _tangential(self, tau: float, c, wn, f):
+        """Brackets of crossing pairs around local extrema of ``g = c - tau wn`` that the floors miss."""
+        if self._slopes is None:
+            dwn = np.diff(wn, axis=1)
+            with np.errstate(divide="ignore", invalid="ignore"):
+                slope = np.diff(c, axis=1) / dwn
+            okw = (dwn[:, :-1] > 0) & (dwn[:, 1:] > 0)
+            lo = np.where(okw, np.minimum(slope[:, :-1], slope[:, 1:]), np.inf)
+            hi = np.where(okw, np.maximum(slope[:, :-1], slope[:, 1:]), -np.inf)
+            self._slopes = (lo, hi)
+        lo, hi = self._slopes
+        r, i = np.nonzero((lo < tau) & (tau < hi))
+        i = i + 1
+        same = (f[r, i - 1] == f[r, i]) & (f[r, i] == f[r, i + 1])
+        r, i = r[same], i[same]
+        if r.size == 0:
+            return None
+        y0, y1, y2 = (c[r, i + o] - tau * wn[r, i + o] for o in (-1, 0, 1))
+        f1 = f[r, i]
+        is_max = y1 > y0
+        target = np.where(is_max, f1 + 1.0, f1)
+        slack = np.abs(y1 - y0) + np.abs(y2 - y1)
+        near = np.abs(target - y1) <= 2 * slack
+        r, i, is_max, target = r[near], i[near], is_max[near], target[near]
+        if r.size == 0:
+            return None
+        w = self.omega
+        a, b = w[r, i - 1], w[r, i + 1]
+
+        def dF(x, sel):  # d/dw (phi - tau w) and its derivative
+            _, _, L1, L2 = self._phase_at(x, r[sel], i[sel], order=2)
+            return L1.real - tau, -L2.imag
+
+        fa, _ = dF(a, np.arange(r.size))
+        fb, _ = dF(b, np.arange(r.size))
+        ok = np.sign(fa) != np.sign(fb)
+        xe = np.full(r.size, np.nan)
+        if ok.any():
+            sel = np.flatnonzero(ok)
+            xe[sel] = _safeguarded_newton(lambda x, s: dF(x, sel[s]), a[sel], b[sel], fa[sel], fb[sel],
+                                          np.full(sel.size, 1e-15 * (1 + tau * b[sel].max())))
+        good = np.isfinite(xe)
+        r, i, is_max, target, xe, a, b = r[good], i[good], is_max[good], target[good], xe[good], a[good], b[good]
+        if r.size == 0:
+            return None
+        ph, _, _, _ = self._phase_at(xe, r, i, order=0)
+        peak = (ph - np.pi - tau * xe) / _TWO_PI
+        passes = np.where(is_max, peak >= target, peak < target)
+        r, i, target, xe, a, b = r[passes], i[passes], target[passes], xe[passes], a[passes], b[passes]
+        if r.size == 0:
+            return None
+        Fe = _TWO_PI * (peak[passes] - target)
+        Fa = self.phase[r, i - 1] - np.pi - tau * a - _TWO_PI * target
+        Fb = self.phase[r, i + 1] - np.pi - tau * b - _TWO_PI * target
+        return (np.concatenate([r, r]), np.concatenate([a, xe]), np.concatenate([xe, b]),
+                np.concatenate([i, i]), np.concatenate([target, target]), np.concatenate([Fa, Fe]),
+                np.concatenate([Fe, Fb]))
+
+    def _critical_one(self, tau: float):
+        nc = self.omega.shape[0]
+        w = self.omega
+        if self._cw is None:
+            self._cw = ((self.phase - np.pi) / _TWO_PI, w / _TWO_PI)
+        c, wn = self._cw
+        graw = c - tau * wn
+        f = np.floor(graw)
+        r, i = np.nonzero(f[:, 1:] != f[:, :-1])
+        ga, gb = f[r, i], f[r, i + 1]
+        n_each = np.abs(gb - ga).astype(np.int64)
+        lo = np.minimum(ga, gb)
+        rr, ii = np.repeat(r, n_each), np.repeat(i, n_each)
+        offset = np.arange(rr.size) - np.repeat(np.cumsum(n_each) - n_each, n_each)
+        m = np.repeat(lo, n_each) + 1 + offset
+        a, b = w[rr, ii], w[rr, ii + 1]
+        Fa = _TWO_PI * (graw[rr, ii] - m)
+        Fb = _TWO_PI * (graw[rr, ii + 1] - m)
+        ref = ii
+        extra = self._tangential(tau, c, wn, f)
+        if extra is not None:
+            r2, a2, b2, ref2, m2, Fa2, Fb2 = extra
+            rr, a, b, ref, m = (np.concatenate(v) for v in ((rr, r2), (a, a2), (b, b2), (ref, ref2), (m, m2)))
+            Fa, Fb = np.concatenate([Fa, Fa2]), np.concatenate([Fb, Fb2])
+        gain = np.full(nc, np.inf)
+        freq = np.full(nc, np.nan)
+        branch = np.full(nc, np.nan)
+        if rr.size == 0:
+            return gain, freq, branch
+        base = np.pi + _TWO_PI * m
+        exact_a, exact_b = Fa == 0, Fb == 0
+
+        def F(x, sel):
+            ph, _, L1, _ = self._phase_at(x, rr[sel], ref[sel], order=1)
+            return ph - base[sel] - tau * x, L1.real - tau
+
+        x = np.where(exact_a, a, np.where(exact_b, b, np.nan))
+        todo = np.flatnonzero(~exact_a & ~exact_b)
+        if todo.size:
+            x[todo] = _safeguarded_newton(lambda xx, s: F(xx, todo[s]), a[todo], b[todo], Fa[todo], Fb[todo],
+                                          1e-15 * (1.0 + np.abs(base[todo])))
+        H = self.loop._eval(1j * x, rr)
+        G = 1.0 / np.abs(H)
+        order = np.lexsort((G, rr))
+        first = np.ones(order.size, dtype=bool)
+        first[1:] = rr[order][1:] != rr[order][:-1]
+        best = order[first]
+        gain[rr[best]] = G[best]
+        freq[rr[best]] = x[best] / _TWO_PI
+        branch[rr[best]] = -m[best]
+        return gain, freq, branch
+
+    def critical_gain(self, delay_s) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """``gain, freq_hz, branch`` of shape ``(n_cases, n_delays)`` (see :class:`BatchCritical`)."""
+        d = np.atleast_1d(np.asarray(delay_s, dtype=float))
+        if d.ndim != 1 or not np.all(np.isfinite(d)) or np.any(d < 0):
+            raise ValueError("delay_s: delays must be finite and in the allowed range [0, inf) (s)")
+        out = [np.empty((self.omega.shape[0], d.size)) for _ in range(3)]
+        with np.errstate(divide="ignore", invalid="ignore"):
+            for j, tau in enumerate(d):
+                for arr, v in zip(out, self._critical_one(float(tau))):
+                    arr[:, j] = v
+        return tuple(out)
+
+    def min_gain(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """``gain, delay_s, freq_hz`` of the lowest point of each map (:meth:`StabilityMap.min_gain`)."""
+        w, nc = self.omega, self.omega.shape[0]
+        rows = np.arange(nc)
+        i = np.argmin(self.gain, axis=1)
+        N = w.shape[1]
+        inner = (i > 0) & (i < N - 1)
+        im, ip = np.clip(i - 1, 0, N - 1), np.clip(i + 1, 0, N - 1)
+        inner &= (w[rows, im] < w[rows, i]) & (w[rows, i] < w[rows, ip])
+        x = w[rows, i].copy()
+        with np.errstate(divide="ignore", invalid="ignore"):
+            sel = np.flatnonzero(inner)
+            if sel.size:
+                a, b = w[sel, im[sel]], w[sel, ip[sel]]
+
+                def dlog(xx, s):  # d/dw log|H| and its derivative
+                    _, L1, L2 = self.loop._eval(1j * xx, sel[s], order=2)
+                    return -L1.imag, -L2.real
+
+                fa, _ = dlog(a, np.arange(sel.size))
+                fb, _ = dlog(b, np.arange(sel.size))
+                ok = (fa > 0) & (fb < 0)
+                s2 = np.flatnonzero(ok)
+                if s2.size:
+                    sub = sel[s2]
+                    x[sub] = _safeguarded_newton(lambda xx, s: dlog(xx, s2[s]), a[s2], b[s2], fa[s2], fb[s2],
+                                                 np.zeros(s2.size))
+            j = np.where(x >= w[rows, i], i, np.maximum(i - 1, 0))
+            ph, H, _, _ = self._phase_at(x, rows, j, order=0)
+            G = 1.0 / np.abs(H)
+            worse = ~(G <= self.gain[rows, i])
+            x = np.where(worse, w[rows, i], x)
+            G = np.where(worse, self.gain[rows, i], G)
+            ph = np.where(worse, self.phase[rows, i], ph)
+            delay = np.mod(ph - np.pi, _TWO_PI) / x
+        return G, delay, x / _TWO_PI
+
+
+def _critical_chunk(P: np.ndarray, Q: np.ndarray, cxy, delays: np.ndarray, residualize: bool, f_min_hz: float,
+                    f_max_hz: float, n: int, check: bool = True) -> BatchCritical:
+    """:func:`critical_gains` of one chunk, in this process."""
+    L = BatchLoop(P, Q, cxy=cxy, residualize=residualize, check=check)
+    smap = BatchMap(L, f_min_hz, f_max_hz, n)
+    gain, freq, branch = smap.critical_gain(delays)
+    g0, d0, f0 = smap.min_gain()
+    fallback = L.ill_conditioned | smap.unresolved
+    for k in np.flatnonzero(fallback):
+        from .stability import stability_map
+
+        single = stability_map(L.case(int(k)), f_min_hz=f_min_hz, f_max_hz=f_max_hz)
+        cg = single.critical_gain(delays)
+        gain[k], freq[k], branch[k] = cg.gain, cg.freq_hz, cg.branch
+        g0[k], d0[k], f0[k] = single.min_gain()
+    return BatchCritical(delays, gain, freq, branch, g0, d0, f0, L.open_loop_unstable.copy(), fallback)
+
+
+def _critical_task(args):
+    return _critical_chunk(*args)
+
+
+@contextmanager
+def single_threaded_env():
+    """Set ``OMP_NUM_THREADS``, ``OPENBLAS_NUM_THREADS``, ``MKL_NUM_THREADS`` to 1 for processes started inside."""
+    keys = ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS", "VECLIB_MAXIMUM_THREADS",
+            "NUMEXPR_NUM_THREADS")
+    old = {k: os.environ.get(k) for k in keys}
+    try:
+        for k in keys:
+            os.environ[k] = "1"
+        yield
+    finally:
+        for k, v in old.items():
+            if v is None:
+                os.environ.pop(k, None)
+            else:
+                os.environ[k] = v
+
+
+def parallel_map(fn: Callable[[Any], Any], tasks: Sequence[Any], workers: int | None = None) -> list:
+    """``[fn(t) for t in tasks]`` on local worker processes (spawned, one BLAS thread each), in order.
+
+    ``workers`` 1 (or a single task) runs in this process; default ``os.cpu_count()``.
+    """
+    workers = (os.cpu_count() or 1) if workers is None else int(workers)
+    if workers < 1:
+        raise ValueError(f"workers: value {workers!r} outside the allowed range [1, inf)")
+    if workers == 1 or len(tasks) <= 1:
+        return [fn(t) for t in tasks]
+    import multiprocessing
+
+    with single_threaded_env():
+        with ProcessPoolExecutor(max_workers=min(workers, len(tasks)),
+                                 mp_context=multiprocessing.get_context("spawn")) as pool:
+            return list(pool.map(fn, tasks))
+
+
+def critical_gains(params, pilots=1, delay_s=(0.1, 0.2, 0.3), *, cxy=None, residualize: bool = True,
+                   f_min_hz: float = 0.1, f_max_hz: float = 20.0, n: int = 600, chunk_size: int = 2000,
+                   workers: int = 1) -> BatchCritical:
+    """Critical gains at given delays and the lowest point of the stability map, for many cases.
+
+    Parameters
+    ----------
+    params : see :func:`parameter_array`
+    pilots : see :func:`pilot_array`
+    delay_s : float or array_like
+        Delays ``tau_Y`` (s), >= 0.
+    cxy : float or array_like, optional
+        See :class:`BatchLoop`.
+    residualize : bool
+    f_min_hz, f_max_hz : float
+        Frequency range of the maps (Hz).
+    n : int
+        Log-spaced grid points per map (plus 9 per oscillatory pole); the crossings are solved to machine
+        precision on the continuous branch function, so ``n`` only needs to resolve the branches.
+    chunk_size : int
+        Cases per chunk (memory ~ ``chunk_size * (n + 45) * 16`` bytes per array).
+    workers : int
+        Local processes (1: this process).
+
+    Returns
+    -------
+    BatchCritical
+
+    Raises
+    ------
+    ValueError
+        Invalid parameter or pilot rows, negative delays, bad grid or chunk options.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> res = critical_gains({"nu_zeta": np.linspace(0.6, 0.7, 3)}, delay_s=[0.2])
+    >>> res.gain.shape
+    (3, 1)
+    """
+    P = parameter_array(params)
+    Q = pilot_array(pilots, P.shape[0])
+    if P.shape[0] != Q.shape[0]:
+        P = parameter_array(P, n=Q.shape[0])
+    _checked(P, Q)
+    d = np.atleast_1d(np.asarray(delay_s, dtype=float))
+    if d.ndim != 1 or not np.all(np.isfinite(d)) or np.any(d < 0):
+        raise ValueError("delay_s: delays must be finite and in the allowed range [0, inf) (s)")
+    if int(chunk_size) < 1:
+        raise ValueError(f"chunk_size: value {chunk_size!r} outside the allowed range [1, inf)")
+    ncase = P.shape[0]
+    cx = None if cxy is None else np.broadcast_to(np.asarray(cxy, float), (ncase,))
+    tasks = [(P[a:a + chunk_size], Q[a:a + chunk_size], None if cx is None else cx[a:a + chunk_size], d,
+              residualize, f_min_hz, f_max_hz, n, False) for a in range(0, ncase, int(chunk_size))]
+    return BatchCritical.concatenate(parallel_map(_critical_task, tasks, workers))
