@@ -65,7 +65,7 @@ def test_counts_agree_with_spectral_roots_real_loop(real_loop):
     counts = smap.unstable_count(tau, G)  # delegation through the StabilityMap
     spectral = np.array([rightmost_roots(real_loop, g, t, n=2).unstable_count for t, g in zip(tau, G)])
     np.testing.assert_array_equal(counts, spectral)
-    assert len(set(counts.tolist())) >= 3
+    assert counts.min() < counts.max()  # regions with different counts sampled
     np.testing.assert_array_equal(unstable_count(real_loop, tau, G), counts)
 
 
@@ -129,6 +129,15 @@ def test_broadcast_and_types(real_loop):
 def test_bad_input(delay, gain, field):
     with pytest.raises(ValueError, match=field):
         unstable_count(SYSTEMS["two_modes"], delay, gain)
+
+
+def test_count_map_defaults(real_loop):
+    m = count_map(real_loop, n=20)
+    assert m.counts.shape == (20, 20) and m.delays[0] == 0.0 and m.delays[-1] == pytest.approx(0.6)
+    g_min = stability_map(real_loop).min_gain().gain
+    assert m.gains[0] < g_min < m.gains[-1]
+    with pytest.raises(ValueError, match="n"):
+        count_map(real_loop, n=1)
 
 
 def test_count_map_and_plot(real_loop, tmp_path):

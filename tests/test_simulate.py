@@ -76,7 +76,7 @@ def test_growth_rate_real_loop(real_loop):
         sigma = roots.rightmost.real
         gap = sigma - max(z.real for z in roots.roots if abs(z - roots.rightmost) > 1e-6 and
                           abs(z - roots.rightmost.conjugate()) > 1e-6)
-        t_end = min(40.0, 12.0 / gap)
+        t_end = min(120.0, 12.0 / gap, 300.0 / abs(sigma))  # others decayed by e^-6 at half-time; no overflow
         r = simulate(real_loop, G, tau, t_end=t_end)
         assert r.growth_rate() == pytest.approx(sigma, rel=0.02)
         assert r.seat_acceleration is not None and np.all(np.isfinite(r.seat_acceleration))
