@@ -411,8 +411,8 @@ class Gradient:
         ``branch_jump``, ``tangential`` or ``none``), ``message``, ``runner_up_gain``, ``competing`` (on a
         branch switch: every crossing within the tolerance with its own one-sided derivatives) and
         ``nearest_jump_s``: the nearest delay at which a branch turning point below ``G_crit`` makes the
-        critical frequency jump (``nan`` if none; estimated to second order in the distance); the derivatives
-        hold for delays short of it.
+        critical frequency jump (``nan`` if none within a phase distance of 1 rad, ``|tau_jump - tau| w <= 1``;
+        estimated to second order in the distance); the derivatives hold for delays short of it.
     d_critical_gain, d_critical_freq_hz : dict
         ``{name: dG_crit/dp}``, ``{name: d(freq)/dp}`` (Hz); ``nan`` unless ``critical["status"] == "ok"``.
     min_gain : dict
@@ -519,8 +519,10 @@ def _crossing_derivatives(ld: _LoopDerivatives, w: float, tau: float):
     return G, Gp, wp, Fw
 
 
-def _turning_points(lp: Loop, smap, tau: float, g_max: float) -> list[tuple[float, float, float]]:
-    """Turning points of the branches at delay ``tau`` with a gain below ``g_max``: ``(w, gain, tau_jump)``.
+def _turning_points(lp: Loop, smap, tau: float, g_max: float,
+                    band: tuple[float, float] = (0.0, 0.0)) -> list[tuple[float, float, float]]:
+    """Turning points of the branches at delay ``tau`` with a gain below ``g_max`` or a frequency inside ``band``
+    (rad/s, open interval): ``(w, gain, tau_jump)``.
 
     A turning point is an extremum of ``F(w) = phi(w) - tau w`` (``d phi/dw = tau``, a branch tangent to the
     vertical line of the delay). ``tau_jump = (phi(w) - pi - 2 pi m) / w`` with ``m`` the nearest integer is the
@@ -532,25 +534,48 @@ def _turning_points(lp: Loop, smap, tau: float, g_max: float) -> list[tuple[floa
         return []
     s = np.diff(ph) / np.diff(w) - tau
     cand = np.flatnonzero(np.sign(s[:-1]) != np.sign(s[1:])) + 1
-    cand = cand[np.minimum(gains[cand - 1], gains[cand + 1]) <= 1.7 * g_max]
-    out = []
+    inside = (w[cand + 1] > band[0]) & (w[cand - 1] < band[1])
+    cand = cand[(np.minimum(gains[cand - 1], gains[cand + 1]) <= 1.7 * g_max) | inside]
+    # screen with the grid value of F: only an extremum within 1 rad of a crossing is solved for
+    Fi = ph[cand] - np.pi - tau * w[cand]
+    cand = cand[np.abs(Fi - _TWO_PI * np.round(Fi / _TWO_PI)) <= 1.0]
+    if cand.size == 0:
+        return []
 
     def slope(x):
-        return float((lp.derivative(1j * x) / lp.response(1j * x)).real) - tau
+        return (lp.derivative(1j * x) / lp.response(1j * x)).real - tau
 
-    for i in cand:
-        a, b = float(w[i - 1]), float(w[i + 1])
-        fa, fb = slope(a), slope(b)
-        x = float(w[i]) if not fa * fb < 0 else float(
-            scipy.optimize.brentq(slope, a, b, xtol=1e-15 * w[i], rtol=4 * np.finfo(float).eps, maxiter=100))
-        H = complex(lp.response(1j * x))
-        G = 1.0 / abs(H)
-        if G > g_max:
-            continue
-        phase = ph[i] + np.angle(H / smap.response[i])
-        m = np.round((phase - np.pi) / _TWO_PI)
-        out.append((x, G, float((phase - np.pi - _TWO_PI * m) / x)))
-    return out
+    # vectorised Illinois regula falsi on d phi/dw = tau in [w[i-1], w[i+1]] (grid point i if no sign change)
+    a, b = w[cand - 1].astype(float), w[cand + 1].astype(float)
+    fa, fb = slope(a), slope(b)
+    x = w[cand].astype(float)
+    active = fa * fb < 0
+    side = np.zeros(cand.size, dtype=np.int8)
+    for _ in range(60):
+        sel = np.flatnonzero(active)
+        if sel.size == 0:
+            break
+        A, B, FA, FB = a[sel], b[sel], fa[sel], fb[sel]
+        xs = (A * FB - B * FA) / (FB - FA)
+        bad = ~((xs > A) & (xs < B))
+        xs[bad] = 0.5 * (A[bad] + B[bad])
+        fx = slope(xs)
+        x[sel] = xs
+        left = np.sign(fx) == np.sign(FA)
+        prev = side[sel]
+        a[sel], b[sel] = np.where(left, xs, A), np.where(left, B, xs)
+        fa[sel] = np.where(left, fx, np.where(prev == -1, 0.5 * FA, FA))
+        fb[sel] = np.where(left, np.where(prev == 1, 0.5 * FB, FB), fx)
+        side[sel] = np.where(left, 1, -1)
+        done = (b[sel] - a[sel] <= 1e-13 * b[sel]) | (np.abs(fx) <= 1e-13 * (tau + np.abs(fx - tau)))
+        active[sel[done]] = False
+    H = lp.response(1j * x)
+    G = 1.0 / np.abs(H)
+    phase = ph[cand] + np.angle(H / smap.response[cand])
+    m = np.round((phase - np.pi) / _TWO_PI)
+    tj = (phase - np.pi - _TWO_PI * m) / x
+    keep = (G <= g_max) | ((x > band[0]) & (x < band[1]))
+    return [(float(xx), float(gg), float(tt)) for xx, gg, tt in zip(x[keep], G[keep], tj[keep])]
 
 
 def _refine_peak(lp: Loop, a: float, b: float, x0: float) -> float | None:
@@ -605,7 +630,7 @@ def min_point(lp: Loop, smap=None, **map_kwargs) -> tuple[float, float, float, s
 
 def gradient(system=None, pilot: int | Pilot | None = None, delay: float | None = None, *,
              parameters: Iterable[str] | None = None, retrim: bool = False, modes: bool = True,
-             residualize: bool = True, f_min_hz: float = 0.1, f_max_hz: float = 20.0, n: int = 4000,
+             min_gain: bool = True, residualize: bool = True, f_min_hz: float = 0.1, f_max_hz: float = 20.0, n: int = 4000,
              switch_tol: float = 1e-6) -> Gradient:
     """Analytic sensitivities of the critical gain, the lowest point of the map and the modes.
 
@@ -625,6 +650,8 @@ def gradient(system=None, pilot: int | Pilot | None = None, delay: float | None 
         precone, drag_delta0, drag_delta2`` always do).
     modes : bool
         Also differentiate the modes.
+    min_gain : bool
+        Also the lowest point of the map (``False``: its entries are ``nan``, status ``"skipped"``).
     residualize : bool
         Model variant when ``system`` is a parameter set.
     f_min_hz, f_max_hz, n : float, float, int
@@ -723,10 +750,20 @@ def gradient(system=None, pilot: int | Pilot | None = None, delay: float | None 
             dwc = dict(zip(names, map(float, wp / _TWO_PI)))
     # a turning point of a branch below the critical gain at (nearly) this delay: a pair of crossings is born
     # (or the critical pair dies) there, G_crit jumps
+    # (turning points below G_crit anywhere, and the one between the critical crossing and its neighbours on
+    # the same branch, where the critical pair dies)
     g_cap = critical["gain"] * (1 + switch_tol) if math.isfinite(critical["gain"]) else np.inf
-    turns = _turning_points(lp, smap, tau, g_cap)
+    band = (0.0, 0.0)
+    if cr.gain.size:
+        wk = _TWO_PI * cr.freq_hz[cr.branch == critical["branch"]]
+        wc = _TWO_PI * critical["freq_hz"]
+        band = (float(wk[wk < wc].max(initial=smap.omega[0])), float(wk[wk > wc].min(initial=smap.omega[-1])))
+    turns = _turning_points(lp, smap, tau, g_cap, band)
     near = min(turns, key=lambda r: abs(r[2] - tau)) if turns else None
     critical["nearest_jump_s"] = near[2] if near else math.nan
+    if near is not None and critical["status"] == "ok" and switch_tol < abs(near[2] - tau) * near[0] <= 1e-3:
+        critical["message"] = (f"the critical frequency jumps at tau = {near[2]:.10g} s, {abs(near[2] - tau):.3g} s "
+                               "away: the derivatives hold in a small neighbourhood only")
     if near is not None and abs(near[2] - tau) * near[0] <= switch_tol and critical["status"] in ("ok", "none"):
         critical["status"] = "branch_jump"
         critical["message"] = (
@@ -736,7 +773,10 @@ def gradient(system=None, pilot: int | Pilot | None = None, delay: float | None 
         dG, dwc = _nan_dict(names), _nan_dict(names)
 
     # --- lowest point of the map ----------------------------------------------------------------
-    Gm, taum, fm, mstatus, mmsg, _ = min_point(lp, smap)
+    if min_gain:
+        Gm, taum, fm, mstatus, mmsg, _ = min_point(lp, smap)
+    else:
+        Gm, taum, fm, mstatus, mmsg = math.nan, math.nan, math.nan, "skipped", "not asked for (min_gain=False)"
     low = {"gain": Gm, "delay_s": taum, "freq_hz": fm, "status": mstatus, "message": mmsg}
     dGm, dtm, dfm = _nan_dict(names), _nan_dict(names), _nan_dict(names)
     if mstatus == "ok":

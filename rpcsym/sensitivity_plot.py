@@ -50,7 +50,8 @@ def tornado(result, ax=None, top: int = 15):
     ax.set_yticklabels(names)
     ax.set_xlabel("normalised sensitivity p/G dG/dp (-)")
     ax.set_ylabel("parameter")
-    ax.set_title("which design change buys the most margin (> 0: a larger value raises G)")
+    ax.set_title("Which design change buys the most margin?\n(bar > 0: a larger value raises the gain margin G)",
+                 fontsize="medium")
     ax.grid(True, axis="x", alpha=0.3)
-    ax.legend(loc="lower right", fontsize="small")
+    ax.legend(loc="best", fontsize="small")
     return ax

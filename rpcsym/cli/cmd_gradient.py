@@ -81,9 +81,14 @@ def run(args: argparse.Namespace) -> int:
                         "p/G dG_crit/dp", "dG_crit/dp"], rows))
     lag = g.modes.get("lag_regressive")
     if lag:
-        top = sorted(g.parameters, key=lambda n: -abs(lag["d_damping"][n] * (g.values[n] or 1.0)))[:5]
-        print("lag regressive damping, largest p d(zeta)/dp (%): "
-              + ", ".join(f"{n} {100 * lag['d_damping'][n] * (g.values[n] or 1.0):+.3g}" for n in top))
+        dz = lag["d_damping"]
+        scaled = sorted((n for n in g.parameters if g.values[n] and dz[n]), key=lambda n: -abs(g.values[n] * dz[n]))
+        at_zero = sorted((n for n in g.parameters if not g.values[n] and dz[n]), key=lambda n: -abs(dz[n]))
+        print("lag regressive damping: largest p dzeta/dp (% of critical): "
+              + ", ".join(f"{n} {100 * g.values[n] * dz[n]:+.3g}" for n in scaled[:5]))
+        if at_zero:
+            print("  parameters at 0, dzeta/dp (% of critical per unit): "
+                  + ", ".join(f"{n} {100 * dz[n]:+.3g}" for n in at_zero[:5]))
     if args.out:
         print(f"wrote {args.out}")
     return 0
