@@ -589,8 +589,11 @@ def _refine_peak(lp: Loop, a: float, b: float, x0: float) -> float | None:
     return float(scipy.optimize.brentq(h, a, b, xtol=1e-15 * x0, rtol=4 * np.finfo(float).eps, maxiter=200))
 
 
-def min_point(lp: Loop, smap=None, **map_kwargs) -> tuple[float, float, float, str, str, int]:
+def min_point(lp: Loop, smap=None, switch_tol: float = 1e-6, **map_kwargs) -> tuple[float, float, float, str, str, int]:
     """The lowest point of the map with the peak of ``|H_nom|`` solved to machine precision.
+
+    ``status`` is ``"peak_switch"`` when another local peak of ``|H_nom|`` on the grid is within ``switch_tol``
+    (relative) of the gain, ``"edge"`` when the lowest gain is at the end of the frequency range.
 
     Returns
     -------
@@ -602,29 +605,29 @@ def min_point(lp: Loop, smap=None, **map_kwargs) -> tuple[float, float, float, s
         smap = stability_map(lp, **map_kwargs)
     w, gains = smap.omega, smap.gain
     i = int(np.argmin(gains))
-    status, message = "ok", ""
     if i == 0 or i == w.size - 1:
         low = smap.min_gain()
         return (low.gain, low.delay_s, low.freq_hz, "edge",
                 "the lowest gain is at the edge of the frequency range (not a peak of |H_nom|)", i)
-    x = _refine_peak(lp, float(w[i - 1]), float(w[i + 1]), float(w[i]))
-    if x is None:
-        low = smap.min_gain()
-        x = _TWO_PI * low.freq_hz
+    # every interior peak of |H_nom| within 2 % of the lowest grid gain, refined (the grid value is off by the
+    # peak's curvature, so the grid may pick the wrong one of two nearly equal peaks)
+    interior = np.flatnonzero((gains[1:-1] <= gains[:-2]) & (gains[1:-1] <= gains[2:])) + 1
+    peaks = []
+    for j in interior[gains[interior] <= 1.02 * gains[i]]:
+        xj = _refine_peak(lp, float(w[j - 1]), float(w[j + 1]), float(w[j]))
+        if xj is None:
+            xj = float(w[j])
+        peaks.append((1.0 / abs(complex(lp.response(1j * xj))), xj, int(j)))
+    peaks.sort()
+    G, x, i = peaks[0]
     H = complex(lp.response(1j * x))
-    G = 1.0 / abs(H)
     tau = float(np.mod(np.angle(H) - np.pi, _TWO_PI) / x)
-    # another peak of |H_nom| of (nearly) the same height: the lowest point jumps between them
-    interior = (gains[1:-1] <= gains[:-2]) & (gains[1:-1] <= gains[2:])
-    idx = np.flatnonzero(interior) + 1
-    others = idx[np.abs(idx - i) > 1]
-    if others.size:
-        g2 = float(gains[others].min())
-        j = int(others[np.argmin(gains[others])])
-        if g2 - G <= 1e-6 * G:
-            status = "peak_switch"
-            message = (f"two peaks of |H_nom| of nearly equal height ({G:.8g} at {x / _TWO_PI:.5g} Hz, {g2:.8g} "
-                       f"at {w[j] / _TWO_PI:.5g} Hz): the lowest point jumps, its derivative does not exist")
+    status, message = "ok", ""
+    if len(peaks) > 1 and peaks[1][0] - G <= switch_tol * G:
+        g2, x2, _ = peaks[1]
+        status = "peak_switch"
+        message = (f"two peaks of |H_nom| of nearly equal height ({G:.10g} at {x / _TWO_PI:.5g} Hz, {g2:.10g} "
+                   f"at {x2 / _TWO_PI:.5g} Hz): the lowest point jumps, its derivative does not exist")
     return G, tau, x / _TWO_PI, status, message, i
 
 
@@ -774,7 +777,7 @@ def gradient(system=None, pilot: int | Pilot | None = None, delay: float | None 
 
     # --- lowest point of the map ----------------------------------------------------------------
     if min_gain:
-        Gm, taum, fm, mstatus, mmsg, _ = min_point(lp, smap)
+        Gm, taum, fm, mstatus, mmsg, _ = min_point(lp, smap, switch_tol)
     else:
         Gm, taum, fm, mstatus, mmsg = math.nan, math.nan, math.nan, "skipped", "not asked for (min_gain=False)"
     low = {"gain": Gm, "delay_s": taum, "freq_hz": fm, "status": mstatus, "message": mmsg}

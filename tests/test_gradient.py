@@ -280,6 +280,37 @@ def test_branch_switch_tie_reported():
     assert dataclasses.is_dataclass(g)
 
 
+def test_peak_switch_detected():
+    """Two peaks of |H_nom| (1.90 and 2.19 Hz) of equal height: the lowest point of the map jumps between them."""
+
+    def two_peaks(c):
+        lp = loop_of(P0.replace(lag_structural_damping=c))
+        smap = stability_map(lp)
+        g, w = smap.gain, smap.omega
+        out = []
+        for lo, hi in ((1.8, 2.0), (2.1, 2.3)):  # Hz: the two peaks, found by a bounded optimiser
+            sel = (smap.freq_hz > lo) & (smap.freq_hz < hi)
+            j = np.flatnonzero(sel)[np.argmin(g[sel])]
+            res = scipy.optimize.minimize_scalar(lambda x: -abs(lp.response(1j * x)), bounds=(w[j - 1], w[j + 1]),
+                                                 method="bounded", options={"xatol": 1e-13 * w[j]})
+            out.append(-1 / res.fun)
+        return out
+
+    c_tie = scipy.optimize.brentq(lambda c: math.log(two_peaks(c)[0] / two_peaks(c)[1]), P0.lag_structural_damping,
+                                  0.03, xtol=1e-15)
+    p = P0.replace(lag_structural_damping=c_tie)
+    g = gradient(p, parameters=["lag_structural_damping", "nu_zeta"], modes=False)
+    assert g.min_gain["status"] == "peak_switch" and "jumps" in g.min_gain["message"]
+    assert math.isnan(g.d_min_gain["lag_structural_damping"]) and math.isnan(g.d_min_delay["nu_zeta"])
+    # the kink: the one-sided differences differ by far more than their error
+    h = 1e-6 * c_tie
+    G = [min(two_peaks(c)) for c in (c_tie - h, c_tie, c_tie + h)]
+    left, right = (G[1] - G[0]) / h, (G[2] - G[1]) / h
+    assert abs(left - right) > 0.1 * max(abs(left), abs(right))
+    # away from the tie: a derivative again
+    assert gradient(P0, parameters=["nu_zeta"], modes=False).min_gain["status"] == "ok"
+
+
 def test_no_crossing_reported():
     g = gradient(P0, delay=0.1, parameters=["nu_zeta"], modes=False, f_min_hz=5.0, f_max_hz=6.0, n=50)
     if g.critical["status"] == "none":
