@@ -20,7 +20,7 @@ from rpcsym.stability import stability_map
 from rpcsym.trim import apply_trim
 
 DELAY = 0.1  # s
-STEP = 1e-5  # relative step of the finite differences (absolute for a parameter at 0)
+STEP = 1e-4  # relative step of the finite differences (absolute for a parameter at 0)
 
 
 def best_of(fn, repeat: int) -> float:
@@ -42,7 +42,7 @@ def finite_differences(params) -> dict[str, float]:
     out = {}
     for n in DEFAULT_PARAMETERS:
         x = params[n]
-        h = STEP * abs(x) if x else 1e-6
+        h = STEP * abs(x) if x else 1e-5
 
         def at(v):
             p = params.replace(**{n: v})
@@ -77,7 +77,8 @@ def main() -> None:
     print(f"  + every mode's derivatives                   : {1e3 * t_all:8.2f} ms   = {t_all / t_b:5.2f} x boundary")
     print(f"peer: central finite differences ({2 * P + 1} evals)  : {1e3 * t_fd:8.1f} ms   = {t_fd / t_b:5.1f} x boundary")
     print(f"speed-up finite differences / analytic         : {t_fd / t_g:8.1f}x")
-    print(f"max relative difference analytic vs finite differences: {err:.2e}")
+    print(f"max relative difference analytic vs finite differences: {err:.2e}  (the differences' own truncation and "
+          f"rounding: G_crit is solved to ~1e-13; tests/test_gradient.py checks 1e-5 with Richardson steps)")
 
 
 if __name__ == "__main__":
