@@ -187,13 +187,14 @@ def _directions(params: Params, names: tuple[str, ...], retrim: bool, cxy: float
 
 def _matrix_derivatives(vehicle: Rotorcraft, J: np.ndarray):
     """``dM, dC, dK`` (P, 6, 6), ``dB`` (P, 6, 2), ``dD`` (P, 6) along the directions ``J`` (P, 25)."""
-    if not np.any(J):
-        n, m = vehicle.B.shape
-        z = np.zeros((J.shape[0], n, n))
-        return z, z, z, np.zeros((J.shape[0], n, m)), np.zeros((J.shape[0], n))
-    all_d = vehicle._all_derivatives  # (dM, dC, dK, dB, dD), axis 0 over MATRIX_PARAMETERS
-    out = [np.tensordot(J, d, axes=(1, 0)) for d in all_d]
-    out[4] = out[4][:, 0, :]
+    n, m = vehicle.B.shape
+    P = J.shape[0]
+    out = [np.zeros((P, n, n)), np.zeros((P, n, n)), np.zeros((P, n, n)), np.zeros((P, n, m)), np.zeros((P, n))]
+    for i in np.flatnonzero(np.any(J != 0, axis=0)):
+        d = vehicle.derivatives(MATRIX_PARAMETERS[i])  # generated, all parameters evaluated once per vehicle
+        for k, key in enumerate(("M", "C", "K", "B")):
+            out[k] += J[:, i, None, None] * d[key]
+        out[4] += J[:, i, None] * d["D"][0]
     return tuple(out)
 
 
@@ -294,10 +295,6 @@ class _LoopDerivatives:
         return out
 
 
-def _prepare(lp: Loop, names, retrim) -> _LoopDerivatives:
-    return _LoopDerivatives(lp, names, retrim)
-
-
 def response_derivatives(lp: Loop, s, parameters: Iterable[str] | None = None,
                          retrim: bool = False) -> dict[str, np.ndarray]:
     """``dH_nom(s)/dp`` at complex frequencies for every parameter (analytic).
@@ -320,7 +317,7 @@ def response_derivatives(lp: Loop, s, parameters: Iterable[str] | None = None,
     """
     names = _check_names(parameters)
     arr = np.asarray(s, dtype=complex)
-    ld = _prepare(lp, names, bool(retrim))
+    ld = _LoopDerivatives(lp, names, bool(retrim))
     d = ld.log_derivatives(arr.reshape(-1), second=False)
     Hp = d["H"][None, :] * d["L_p"]
     return {n: Hp[j].reshape(arr.shape) for j, n in enumerate(names)}
@@ -704,7 +701,7 @@ def gradient(system=None, pilot: int | Pilot | None = None, delay: float | None 
     if not (math.isfinite(switch_tol) and switch_tol >= 0):
         raise ValueError(f"switch_tol: value {switch_tol!r} outside the allowed range [0, inf)")
     vehicle = lp.vehicle
-    ld = _prepare(lp, names, bool(retrim))
+    ld = _LoopDerivatives(lp, names, bool(retrim))
     params = vehicle.params
     values = {nm: float(params[nm]) for nm in names}
     for nm in LOOP_PARAMETERS:
