@@ -11,6 +11,9 @@ Main entry points: :class:`Params` / :func:`bo105` (data), :class:`Rotorcraft` (
 from . import trim
 from .analysis import *  # noqa: F401,F403
 from .analysis import __all__ as _analysis_all
+from .delay_roots import DelayRoots, rightmost_roots
+from .root_count import count_map, unstable_count
+from .simulate import SimulationResult, simulate
 from .params import Params, bo105
 from .rotorcraft import INPUTS, STATES, Rotorcraft
 from .trim import TrimResult, apply_trim
@@ -18,4 +21,5 @@ from .trim import TrimResult, apply_trim
 __version__ = "0.1.0"
 
 __all__ = ["Params", "bo105", "Rotorcraft", "STATES", "INPUTS", "trim", "TrimResult", "apply_trim",
+           "rightmost_roots", "DelayRoots", "unstable_count", "count_map", "simulate", "SimulationResult",
            "__version__", *_analysis_all]
