@@ -264,20 +264,36 @@ def test_branch_jump_detected():
 
 
 def test_branch_switch_tie_reported():
-    """Two crossings of equal gain (a kink of G_crit): both one-sided derivatives are given, no derivative."""
-    import dataclasses
+    """Near 0.65 s the critical crossing moves continuously from branch 2 (1.26 Hz) to branch 3 (2.23 Hz): at the
+    tie G_crit has a kink; no derivative, the one-sided derivatives of both crossings instead."""
+    smap = stability_map(loop_of(P0))
 
-    g_ok = gradient(P0, delay=0.3, parameters=["nu_zeta"], modes=False)
-    runner = g_ok.critical["runner_up_gain"]
-    # a tolerance wider than the gap between the two lowest crossings makes them a tie
-    tol = 1.01 * (runner - g_ok.critical["gain"]) / g_ok.critical["gain"]
-    g = gradient(P0, delay=0.3, parameters=["nu_zeta"], modes=False, switch_tol=tol)
-    assert g.critical["status"] in ("branch_switch", "branch_jump")
-    if g.critical["status"] == "branch_switch":
-        comp = g.critical["competing"]
-        assert len(comp) >= 2 and math.isnan(g.d_critical_gain["nu_zeta"])
-        assert comp[0]["d_gain"]["nu_zeta"] == pytest.approx(g_ok.d_critical_gain["nu_zeta"], rel=1e-12)
-    assert dataclasses.is_dataclass(g)
+    def gap(tau):
+        c = smap.crossings(tau)
+        return math.log(c.gain[c.branch == 2.0].min() / c.gain[c.branch == 3.0].min())
+
+    tau = scipy.optimize.brentq(gap, 0.64, 0.66, xtol=1e-15)
+    names = ["nu_zeta", "ixx"]
+    g = gradient(P0, delay=tau, parameters=names, modes=False)
+    assert g.critical["status"] == "branch_switch" and "switches" in g.critical["message"]
+    assert all(math.isnan(v) for v in g.d_critical_gain.values())
+    comp = g.critical["competing"]
+    assert sorted(c["branch"] for c in comp) == [2.0, 3.0]
+    # G_crit = min(G_2, G_3): the forward difference follows the crossing that falls faster, the backward one
+    # the other
+    x = P0.nu_zeta
+    h = 1e-7 * x
+    g0 = crit(P0, tau).gain
+    right = (crit(P0.replace(nu_zeta=x + h), tau).gain - g0) / h
+    left = (g0 - crit(P0.replace(nu_zeta=x - h), tau).gain) / h
+    d = sorted(c["d_gain"]["nu_zeta"] for c in comp)
+    assert abs(d[1] - d[0]) > 0.1 * abs(d[1])
+    assert right == pytest.approx(d[0], rel=1e-4)
+    assert left == pytest.approx(d[1], rel=1e-4)
+    # off the tie, on either side, one derivative again
+    for dt, branch in ((-1e-3, 2.0), (1e-3, 3.0)):
+        off = gradient(P0, delay=tau + dt, parameters=names, modes=False)
+        assert off.critical["status"] == "ok" and off.critical["branch"] == branch
 
 
 def test_peak_switch_detected():
@@ -312,11 +328,11 @@ def test_peak_switch_detected():
 
 
 def test_no_crossing_reported():
+    # 5-6 Hz holds no crossing of 0.1 s (the critical one is at 0.42 Hz) and no peak of |H_nom|
     g = gradient(P0, delay=0.1, parameters=["nu_zeta"], modes=False, f_min_hz=5.0, f_max_hz=6.0, n=50)
-    if g.critical["status"] == "none":
-        assert math.isinf(g.critical["gain"]) and math.isnan(g.d_critical_gain["nu_zeta"])
-    else:  # a crossing in 5-6 Hz: still a valid derivative
-        assert g.critical["status"] in ("ok", "branch_switch", "tangential")
+    assert g.critical["status"] == "none" and math.isinf(g.critical["gain"])
+    assert math.isnan(g.d_critical_gain["nu_zeta"])
+    assert g.min_gain["status"] == "edge" and math.isnan(g.d_min_gain["nu_zeta"])
 
 
 def test_bad_input():
