@@ -75,7 +75,8 @@ def main() -> None:
           f"(goal <= 3)")
     print(f"  + lowest point of the map and its derivatives: {1e3 * t_gm:8.2f} ms   = {t_gm / t_b:5.2f} x boundary")
     print(f"  + every mode's derivatives                   : {1e3 * t_all:8.2f} ms   = {t_all / t_b:5.2f} x boundary")
-    print(f"peer: central finite differences ({2 * P + 1} evals)  : {1e3 * t_fd:8.1f} ms   = {t_fd / t_b:5.1f} x boundary")
+    print(f"peer: central finite differences ({2 * P + 1} evals)  : {1e3 * t_fd:8.1f} ms   = "
+          f"{t_fd / t_b:5.1f} x boundary")
     print(f"speed-up finite differences / analytic         : {t_fd / t_g:8.1f}x")
     print(f"max relative difference analytic vs finite differences: {err:.2e}  (the differences' own truncation and "
           f"rounding: G_crit is solved to ~1e-13; tests/test_gradient.py checks 1e-5 with Richardson steps)")

@@ -49,7 +49,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
-from typing import Any, Iterable, Mapping, Sequence
+from typing import Any, Iterable, Sequence
 
 import numpy as np
 import scipy.optimize
@@ -111,7 +111,8 @@ def trim_jacobian(params: Params, names: Sequence[str]) -> np.ndarray:
     d2 = params.drag_delta2
     # explicit part: d(inflow, theta0, profile_drag)/d(name)
     dlam = {"ct_sigma": sig / (4 * lam), "solidity": cts / (4 * lam)}
-    dth = {"ct_sigma": 6 / a + 1.5 * dlam["ct_sigma"], "solidity": 1.5 * dlam["solidity"], "lift_slope": -6 * cts / a**2}
+    dth = {"ct_sigma": 6 / a + 1.5 * dlam["ct_sigma"], "solidity": 1.5 * dlam["solidity"],
+           "lift_slope": -6 * cts / a**2}
     dcd = {"ct_sigma": 2 * d2 * ct * sig, "solidity": 2 * d2 * ct * cts, "drag_delta0": 1.0, "drag_delta2": ct**2}
     # coning residual R(beta0, theta0, lambda; p) = sin b cos b + (nb^2 - 1)(b - pc) - (gam/2) cos^2 b A
     A = th / 4 + tw / 80 - lam / 3
@@ -630,8 +631,8 @@ def min_point(lp: Loop, smap=None, switch_tol: float = 1e-6, **map_kwargs) -> tu
 
 def gradient(system=None, pilot: int | Pilot | None = None, delay: float | None = None, *,
              parameters: Iterable[str] | None = None, retrim: bool = False, modes: bool = True,
-             min_gain: bool = True, residualize: bool = True, f_min_hz: float = 0.1, f_max_hz: float = 20.0, n: int = 4000,
-             switch_tol: float = 1e-6) -> Gradient:
+             min_gain: bool = True, residualize: bool = True, f_min_hz: float = 0.1, f_max_hz: float = 20.0,
+             n: int = 4000, switch_tol: float = 1e-6) -> Gradient:
     """Analytic sensitivities of the critical gain, the lowest point of the map and the modes.
 
     Parameters

@@ -145,7 +145,8 @@ def test_critical_gain_other_pilot_and_rigid_chain():
     assert g.critical["status"] == "ok"
 
     def G(q):
-        return stability_map(loop(rpcsym.Rotorcraft(q, residualize=False), pilot(2), cxy=q.cxy)).critical_gain(0.25).gain
+        lq = loop(rpcsym.Rotorcraft(q, residualize=False), pilot(2), cxy=q.cxy)
+        return stability_map(lq).critical_gain(0.25).gain
 
     for n in names:
         assert_close(g.d_critical_gain[n], float(fd(G, p, n)), floor(g.critical["gain"], p, n), n)
