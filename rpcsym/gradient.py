@@ -460,13 +460,14 @@ class Gradient:
         list of dict
             ``name, value, unit, derivative`` (dG/dp per unit), ``normalised`` (``p/G dG/dp``; for a
             parameter at 0, ``nan``) and ``per_unit`` (``1/G dG/dp``). Parameters at 0 come last, ranked by
-            ``|1/G dG/dp|``; parameters with a zero derivative are dropped.
+            ``|1/G dG/dp|``; parameters with a zero derivative are dropped, and so is everything where the
+            derivative does not exist (``status`` not ``ok``: an empty list).
         """
         d, G = self._which(which)
         norm = self.normalised(which)
         rows = []
         for n in self.parameters:
-            if not d[n]:
+            if d[n] == 0 or math.isnan(d[n]):
                 continue
             rows.append({"name": n, "value": self.values[n], "unit": self.units[n], "derivative": d[n],
                          "normalised": norm[n], "per_unit": d[n] / G})

@@ -11,9 +11,14 @@ __all__ = ["tornado"]
 def tornado(result, ax=None, top: int = 15):
     """Horizontal bars of ``p/G dG/dp`` for the lowest point of the map and for ``G_crit`` at the delay.
 
-    The parameters are those of :meth:`rpcsym.gradient.Gradient.ranked` (lowest point of the map), largest on
-    top; parameters whose value is 0 cannot be normalised and are left out. A positive bar means that
-    increasing the parameter raises the gain margin.
+    The parameters are those of :meth:`rpcsym.gradient.Gradient.ranked` (lowest point of the map, or ``G_crit``
+    where the lowest point is not differentiable), largest on top; parameters whose value is 0 cannot be
+    normalised and are left out. A positive bar means that increasing the parameter raises the gain margin.
+
+    Raises
+    ------
+    ValueError
+        ``top`` not a whole number >= 1, or neither margin differentiable.
 
     Parameters
     ----------
@@ -30,18 +35,24 @@ def tornado(result, ax=None, top: int = 15):
 
     if not (isinstance(top, (int, np.integer)) and top >= 1):
         raise ValueError(f"top: value {top!r} outside the allowed range [1, inf) (whole number)")
-    rows = [r for r in result.ranked("min") if not math.isnan(r["normalised"])][: int(top)]
+    which = "min" if result.min_gain["status"] == "ok" else "critical"
+    rows = [r for r in result.ranked(which) if not math.isnan(r["normalised"])][: int(top)]
+    if not rows:
+        raise ValueError("tornado: no derivative to draw (neither the lowest point nor G_crit is differentiable "
+                         f"here: {result.min_gain['message']}; {result.critical['message']})")
     if ax is None:
         _, ax = plt.subplots(figsize=(7.5, 0.35 * max(len(rows), 4) + 1.5))
     names = [r["name"] for r in rows][::-1]
     y = np.arange(len(names))
-    vmin = np.array([r["normalised"] for r in rows][::-1])
+    low = result.normalised("min")
+    vmin = np.array([low[n] for n in names])
     crit = result.normalised("critical")
     vcrit = np.array([crit[n] for n in names])
     h = 0.4
-    ax.barh(y + h / 2, vmin, height=h, color="C3",
-            label=f"lowest point G_min = {result.min_gain['gain']:.3g} "
-                  f"({1e3 * result.min_gain['delay_s']:.0f} ms, {result.min_gain['freq_hz']:.2f} Hz)")
+    if np.all(np.isfinite(vmin)):
+        ax.barh(y + h / 2, vmin, height=h, color="C3",
+                label=f"lowest point G_min = {result.min_gain['gain']:.3g} "
+                      f"({1e3 * result.min_gain['delay_s']:.0f} ms, {result.min_gain['freq_hz']:.2f} Hz)")
     if np.all(np.isfinite(vcrit)):
         ax.barh(y - h / 2, vcrit, height=h, color="C0", alpha=0.7,
                 label=f"G_crit at tau_Y = {1e3 * result.delay_s:.0f} ms (= {result.critical['gain']:.3g})")

@@ -374,6 +374,11 @@ def test_cli_json_table_and_plot(tmp_path, capsys):
     assert cli_main(["gradient", "--pilot", "1"]) == 0
     text = capsys.readouterr().out
     assert "p/G dG/dp" in text and "nu_beta" in text
+    # the lowest point at the edge of the range: not differentiable, ranked by G_crit instead
+    assert cli_main(["gradient", "--f-min", "0.2", "--f-max", "1.5", "--param", "omega", "--param", "nu_zeta",
+                     "--out", str(tmp_path / "edge.png")]) == 0
+    text = capsys.readouterr().out
+    assert "[edge]" in text and "ranked by G_crit" in text
     assert cli_main(["gradient", "--pilot", "4"]) == 2
     assert cli_main(["gradient", "--delay", "-1"]) == 2
     assert cli_main(["gradient", "--param", "nu_zet"]) == 2

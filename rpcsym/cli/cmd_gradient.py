@@ -70,10 +70,13 @@ def run(args: argparse.Namespace) -> int:
     print(f"lowest point of the map: G_min = {m['gain']:.6g} at tau_Y = {1e3 * m['delay_s']:.4g} ms, "
           f"{m['freq_hz']:.5g} Hz" + ("" if m["status"] == "ok" else f"  [{m['status']}] {m['message']}"))
     rows = []
-    crit_norm = g.normalised("critical")
-    for k, r in enumerate(g.ranked("min")[: args.top], 1):
+    crit_norm, min_norm = g.normalised("critical"), g.normalised("min")
+    which = "min" if m["status"] == "ok" else "critical"
+    if which != "min":
+        print("(the lowest point is not differentiable here: ranked by G_crit)")
+    for k, r in enumerate(g.ranked(which)[: args.top], 1):
         n = r["name"]
-        rows.append((str(k), n, f"{r['value']:.6g}", r["unit"], _num(r["normalised"]), _num(r["derivative"]),
+        rows.append((str(k), n, f"{r['value']:.6g}", r["unit"], _num(min_norm[n]), _num(g.d_min_gain[n]),
                      _num(g.d_min_delay[n] * 1e3), _num(crit_norm[n]), _num(g.d_critical_gain[n])))
     print("sensitivities (per unit of each parameter; p/G dG/dp = % change of G per % change of p; a parameter at 0"
           " is ranked by 1/G dG/dp):")
