@@ -37,6 +37,9 @@ needs one solve with ``Z`` and one with ``Z^T`` per frequency for all parameters
   ``dlambda = -y^T (lambda^2 dM + lambda dC + dK) x / (y^T (2 lambda M + C) x)``; in rad/s ``s = Omega lambda``
   and ``ds = Omega dlambda + lambda dOmega``.
 
+Usage: ``rpcsym.gradient.gradient(...)``, or ``rpcsym.gradient(...)`` (this module is callable, like
+:mod:`rpcsym.trim`); ``rpcsym gradient`` on the command line.
+
 Where the quantity is not differentiable the result says so instead of returning a wrong number: the
 critical crossing switching between two crossings of (nearly) equal gain (``status = "branch_switch"``, a
 kink; the one-sided derivatives of every competing crossing are listed), a branch turning at the delay below
@@ -48,6 +51,8 @@ frequency range (``"edge"``), no crossing at the delay (``"none"``).
 from __future__ import annotations
 
 import math
+import sys
+import types
 from dataclasses import dataclass, field
 from typing import Any, Iterable, Sequence
 
@@ -796,3 +801,14 @@ def gradient(system=None, pilot: int | Pilot | None = None, delay: float | None 
     return Gradient(parameters=names, values=values, units=units, delay_s=tau, critical=critical,
                     d_critical_gain=dG, d_critical_freq_hz=dwc, min_gain=low, d_min_gain=dGm, d_min_delay=dtm,
                     d_min_freq_hz=dfm, modes=mode_d, retrim=bool(retrim))
+
+
+class _CallableModule(types.ModuleType):
+    """Lets ``rpcsym.gradient(...)`` call :func:`gradient` while ``rpcsym.gradient.Gradient`` stays reachable
+    (the same arrangement as :mod:`rpcsym.trim`)."""
+
+    def __call__(self, *args, **kwargs) -> Gradient:
+        return gradient(*args, **kwargs)
+
+
+sys.modules[__name__].__class__ = _CallableModule

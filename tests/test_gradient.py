@@ -348,6 +348,14 @@ def test_bad_input():
 
 
 # --- interface -------------------------------------------------------------------------------
+def test_module_is_callable():
+    import rpcsym.gradient as module
+
+    a = module(P0, delay=0.1, parameters=["nu_zeta"], modes=False)
+    b = gradient(P0, delay=0.1, parameters=["nu_zeta"], modes=False)
+    assert isinstance(a, module.Gradient) and a.d_min_gain == b.d_min_gain
+
+
 def test_ranked_and_json_shape():
     g = gradient(P0, delay=0.1)
     d = g.to_dict()
