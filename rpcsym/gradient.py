@@ -415,7 +415,9 @@ class Gradient:
         branch switch: every crossing within the tolerance with its own one-sided derivatives) and
         ``nearest_jump_s``: the nearest delay at which a branch turning point below ``G_crit`` makes the
         critical frequency jump (``nan`` if none within a phase distance of 1 rad, ``|tau_jump - tau| w <= 1``;
-        estimated to second order in the distance); the derivatives hold for delays short of it.
+        estimated to second order in the distance); the derivatives hold for delays short of it. It may be
+        negative: such a jump is out of reach of the delay but not of a parameter change (which moves the
+        turning point).
     d_critical_gain, d_critical_freq_hz : dict
         ``{name: dG_crit/dp}``, ``{name: d(freq)/dp}`` (Hz); ``nan`` unless ``critical["status"] == "ok"``.
     min_gain : dict
