@@ -694,9 +694,12 @@ def _safeguarded_newton(fn, a, b, fa, fb, tol, max_iter: int = 40):
         fb[sel] = np.where(left, fb[sel], f)
         with np.errstate(divide="ignore", invalid="ignore"):
             xn = xs - f / fp
-        A, B = a[sel], b[sel]
-        xn = np.where((xn > A) & (xn < B) & np.isfinite(xn), xn, 0.5 * (A + B))
-        done = (np.abs(f) <= tol[sel]) | (B - A <= 4e-16 * B) | (np.abs(xn - xs) <= 2e-16 * xs)
+        A, B, FA, FB = a[sel], b[sel], fa[sel], fb[sel]
+        with np.errstate(divide="ignore", invalid="ignore"):
+            xf = (A * FB - B * FA) / (FB - FA)  # regula falsi when Newton leaves the bracket
+        xf = np.where((xf > A) & (xf < B), xf, 0.5 * (A + B))
+        xn = np.where((xn > A) & (xn < B) & np.isfinite(xn), xn, xf)
+        done = (np.abs(f) <= tol[sel]) | (B - A <= 4e-16 * B) | (np.abs(xn - xs) <= 1e-14 * xs)
         x[sel] = np.where(done, xs, xn)
         active[sel[done]] = False
     return x
@@ -724,6 +727,10 @@ class BatchMap:
     unresolved : ndarray of bool
         Cases with a phase step above pi/2 between two grid points (left to the single-case map).
     """
+
+    #: A bracket is solved only if the smaller gain at its ends is below PRUNE times the smallest larger end gain
+    #: of the brackets of its case.
+    PRUNE = 2.0
 
     def __init__(self, loop: BatchLoop, f_min_hz: float = 0.1, f_max_hz: float = 20.0, n: int = 600):
         if not (math.isfinite(f_min_hz) and f_min_hz > 0):
@@ -841,16 +848,27 @@ class BatchMap:
         Fa = _TWO_PI * (graw[rr, ii] - m)
         Fb = _TWO_PI * (graw[rr, ii + 1] - m)
         ref = ii
+        Gg = self.gain
+        g_lo = np.minimum(Gg[rr, ii], Gg[rr, ii + 1])
+        g_hi = np.maximum(Gg[rr, ii], Gg[rr, ii + 1])
         extra = self._tangential(tau, c, wn, f)
         if extra is not None:
             r2, a2, b2, ref2, m2, Fa2, Fb2 = extra
+            three = np.stack([Gg[r2, ref2 - 1], Gg[r2, ref2], Gg[r2, ref2 + 1]])
             rr, a, b, ref, m = (np.concatenate(v) for v in ((rr, r2), (a, a2), (b, b2), (ref, ref2), (m, m2)))
             Fa, Fb = np.concatenate([Fa, Fa2]), np.concatenate([Fb, Fb2])
+            g_lo, g_hi = np.concatenate([g_lo, three.min(0)]), np.concatenate([g_hi, three.max(0)])
         gain = np.full(nc, np.inf)
         freq = np.full(nc, np.nan)
         branch = np.full(nc, np.nan)
         if rr.size == 0:
             return gain, freq, branch
+        # only brackets that can hold the smallest gain of their case are solved: inside a bracket G_hat stays
+        # within a factor PRUNE of its end values (the grid resolves every lightly damped pole and zero)
+        upper = np.full(nc, np.inf)
+        np.minimum.at(upper, rr, g_hi)
+        keep = g_lo <= self.PRUNE * upper[rr]
+        rr, a, b, ref, m, Fa, Fb = rr[keep], a[keep], b[keep], ref[keep], m[keep], Fa[keep], Fb[keep]
         base = np.pi + _TWO_PI * m
         exact_a, exact_b = Fa == 0, Fb == 0
 
@@ -862,7 +880,7 @@ class BatchMap:
         todo = np.flatnonzero(~exact_a & ~exact_b)
         if todo.size:
             x[todo] = _safeguarded_newton(lambda xx, s: F(xx, todo[s]), a[todo], b[todo], Fa[todo], Fb[todo],
-                                          1e-15 * (1.0 + np.abs(base[todo])))
+                                          4e-15 * (1.0 + np.abs(base[todo])))
         H = self.loop._eval(1j * x, rr)
         G = 1.0 / np.abs(H)
         order = np.lexsort((G, rr))

@@ -1,0 +1,98 @@
+"""``rpcsym montecarlo``: probability of instability over the (tau_Y, G_Y) plane for a population of cases.
+
+Examples::
+
+    rpcsym montecarlo --spec examples/montecarlo_bo105.toml --samples 100000 --out mc_bo105
+    rpcsym montecarlo --spec examples/montecarlo_bo105.toml --samples 100000 --out mc_bo105 --resume
+    rpcsym montecarlo --spec examples/montecarlo_bo105.toml --samples 1000000 --scheduler tcp://host:8786 --out mc
+
+See :mod:`rpcsym.montecarlo` for the spec format and the outputs.
+"""
+from __future__ import annotations
+
+import argparse
+import math
+
+from rpcsym.cli.common import add_json_argument, format_table, print_json
+
+NAME = "montecarlo"
+HELP = "Monte-Carlo robustness: P(unstable) over (tau_Y, G_Y) and the minimum critical gain of a population"
+
+#: Delays of the human table (s); the nearest delays of the spec's grid are shown.
+TABLE_DELAYS = (0.0, 0.1, 0.2, 0.3, 0.4, 0.5)
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    """``--spec FILE.toml --samples N [--out DIR] [--resume] [--seed S] [--workers N] [--scheduler ADDRESS]
+    [--chunk-size N] [--no-progress] [--json]``."""
+    parser.add_argument("--spec", required=True, metavar="FILE.toml", help="Monte-Carlo spec (distributions, grids)")
+    parser.add_argument("--samples", required=True, type=int, metavar="N", help="number of samples (>= 1)")
+    parser.add_argument("--out", default=None, metavar="DIR",
+                        help="directory for the manifest, one file per finished chunk, result.npz, summary.json "
+                             "and the figures probability.png, min_gain.png")
+    parser.add_argument("--resume", action="store_true", help="continue the run in --out (finished chunks are kept)")
+    parser.add_argument("--seed", type=int, default=None, metavar="S", help="random seed (default: the spec's)")
+    parser.add_argument("--workers", type=int, default=None, metavar="N",
+                        help="local worker processes (default: the number of cores)")
+    parser.add_argument("--scheduler", default=None, metavar="ADDRESS",
+                        help="run on a dask cluster, e.g. tcp://127.0.0.1:8786")
+    parser.add_argument("--scheduler-timeout", dest="scheduler_timeout", type=float, default=10.0, metavar="S",
+                        help="seconds to wait for the scheduler (default 10)")
+    parser.add_argument("--chunk-size", dest="chunk_size", type=int, default=None, metavar="N",
+                        help="samples per chunk (default: the spec's)")
+    parser.add_argument("--no-progress", dest="progress", action="store_false", help="no progress bar")
+    add_json_argument(parser)
+
+
+def run(args: argparse.Namespace) -> int:
+    """A summary table by default; ``--json`` prints :meth:`rpcsym.montecarlo.MonteCarloResult.summary` (plus
+    ``"files"``)."""
+    from rpcsym.montecarlo import load_spec, run_montecarlo
+
+    if args.samples < 1:
+        raise ValueError(f"--samples: value {args.samples!r} outside the allowed range [1, inf)")
+    if args.workers is not None and args.workers < 1:
+        raise ValueError(f"--workers: value {args.workers!r} outside the allowed range [1, inf)")
+    if args.chunk_size is not None and args.chunk_size < 1:
+        raise ValueError(f"--chunk-size: value {args.chunk_size!r} outside the allowed range [1, inf)")
+    if args.seed is not None and args.seed < 0:
+        raise ValueError(f"--seed: value {args.seed!r} outside the allowed range [0, inf)")
+    if args.resume and args.out is None:
+        raise ValueError("--resume needs --out DIR (the directory of the interrupted run)")
+    if not (math.isfinite(args.scheduler_timeout) and args.scheduler_timeout > 0):
+        raise ValueError(f"--scheduler-timeout: value {args.scheduler_timeout!r} outside the allowed range (0, inf) (s)")
+    spec = load_spec(args.spec)
+    res = run_montecarlo(spec, args.samples, out=args.out, seed=args.seed, chunk_size=args.chunk_size,
+                         workers=args.workers, scheduler=args.scheduler, scheduler_timeout=args.scheduler_timeout,
+                         resume=args.resume, progress=args.progress)
+    files = res.plot(args.out) if args.out is not None else []
+    summary = res.summary()
+    if args.out is not None:
+        files = [f"{args.out}/manifest.json", f"{args.out}/result.npz", f"{args.out}/summary.json"] + files
+    if args.json:
+        summary["files"] = files
+        print_json(summary)
+        return 0
+    print(f"{res.samples} samples (seed {res.seed}): {res.valid} valid, {res.rejected} rejected (outside the "
+          f"parameter ranges), {res.open_loop_unstable} open-loop unstable; {res.chunks_computed} of "
+          f"{res.chunks_total} chunks computed in {res.elapsed_s:.1f} s")
+    p_any = summary["p_unstable_any_delay_at_gain_1"]
+    if p_any is not None:
+        print(f"P(unstable at G_Y = 1 for some delay) = {p_any:.4g}")
+    rows = []
+    shown = set()
+    for t in TABLE_DELAYS:
+        j = min(range(len(res.delays_s)), key=lambda k: abs(res.delays_s[k] - t))
+        if j in shown:
+            continue
+        shown.add(j)
+        e = summary["p_unstable_at_gain_1"][j]
+        rows.append((f"{1e3 * e['delay_s']:g}", f"{e['p']:.4g} +- {e['stderr']:.2g}", f"{res.nominal_gain[j]:.4g}"))
+    print(format_table(["tau_Y (ms)", "P(unstable at G_Y = 1)", "nominal G_crit (-)"], rows))
+    q = summary["min_gain_quantiles"]
+    if q:
+        print("minimum critical gain: " + ", ".join(f"{k} {v:.4g}" for k, v in q.items())
+              + f"; nominal {res.nominal_min_gain:.4g}")
+    for f in files:
+        print(f"wrote {f}")
+    return 0

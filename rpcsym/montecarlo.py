@@ -1,0 +1,841 @@
+"""Monte-Carlo robustness: probability of a PAO over the pilot population and the manufacturing spread.
+
+A *spec* (TOML, see ``examples/montecarlo_bo105.toml``) gives distributions over pilot parameters (the spread of
+Table 1 or user-given) and design parameters; :func:`run_montecarlo` draws the samples chunk by chunk, computes
+every sample's critical gain ``G_crit(tau_Y)`` on a delay grid and the lowest point of its stability map with
+:mod:`rpcsym.batch`, and reports
+
+* the probability of instability over the ``(tau_Y, G_Y)`` plane, ``P(G_Y >= G_crit(tau_Y))`` (a sample whose
+  open loop is already unstable counts as unstable everywhere);
+* the distribution of the minimum critical gain ``min over tau_Y of G_crit = 1 / max |H_nom|`` (the lowest point
+  of the map).
+
+Spec format
+-----------
+Top level: ``seed`` (int, default 0), ``residualize`` (bool, default true), ``params`` (a parameter file,
+relative to the spec, default the nominal BO105). Tables:
+
+``[analysis]``
+    ``delays_s`` (list, s) or ``delay_max_s`` + ``delay_points`` (default 0.5 s, 26); ``gain_min``, ``gain_max``,
+    ``gain_points`` (log grid of G_Y for the probability, default 0.1, 100, 61); ``f_min_hz``, ``f_max_hz``,
+    ``n_freq`` (grid of each map, default 0.1, 20, 500); ``chunk_size`` (samples per chunk, default 2000).
+``[pilot]``
+    ``population``: ``"table1"`` (each of ``mu_p, t_z, t_p, xi, w_n`` independently lognormal with the mean and
+    sample standard deviation of the three pilots of Table 1), ``"pilots"`` (one of the three identified pilots,
+    equally likely) or a pilot number 1-3 (fixed; default 1). ``nominal``: the pilot of the nominal curve
+    (default 1). Sub-tables ``[pilot.<field>]`` give a distribution for one field and override the population.
+``[parameters.<name>]``
+    A distribution for one model parameter (names of ``rpcsym params``).
+
+A distribution table has ``distribution`` and its fields: ``normal`` (``mean`` default nominal, ``std >= 0``),
+``lognormal`` (``mean > 0`` default nominal, ``std >= 0``: mean and standard deviation of the value itself),
+both with optional truncation ``low``, ``high``; ``uniform`` (``low < high``); ``triangular`` (``low <= mode <=
+high``, ``low < high``); ``choice`` (``values``, optional ``weights``); ``fixed`` (``value``). Samples outside a
+parameter's physical range are *rejected* (counted, excluded from the statistics).
+
+Reproducibility: chunk ``i`` draws from ``numpy.random.SeedSequence(seed, spawn_key=(i,))``, so the results depend
+on the spec, the seed, the number of samples and ``chunk_size`` only (not on the workers or the scheduler).
+
+Runs: in this process, on local processes (``workers``) or on a dask cluster (``client`` /
+``scheduler``). With ``out``, every chunk is written to ``out/chunk_NNNNN.npz`` when it finishes, after a
+``manifest.json``; ``resume=True`` skips the chunks already there.
+"""
+from __future__ import annotations
+
+import json
+import math
+import os
+import time
+import tomllib
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+from typing import Any, Callable, Mapping, Sequence
+
+import numpy as np
+
+from .batch import (PILOT_FIELDS, BatchCritical, _critical_chunk, invalid_parameters, invalid_pilots,
+                    parameter_array, pilot_array, single_threaded_env)
+from .parameters import NAMES, SPEC_BY_NAME, unknown_name_error
+from .params import Params, bo105
+from .pilot import PILOTS
+
+__all__ = ["MonteCarloSpec", "Distribution", "load_spec", "parse_spec", "evaluate_chunk", "run_montecarlo",
+           "MonteCarloResult", "table1_spread", "DISTRIBUTIONS"]
+
+#: Distribution kinds and their fields (required, optional).
+DISTRIBUTIONS: dict[str, tuple[tuple[str, ...], tuple[str, ...]]] = {
+    "normal": (("std",), ("mean", "low", "high")),
+    "lognormal": (("std",), ("mean", "low", "high")),
+    "uniform": (("low", "high"), ()),
+    "triangular": (("low", "mode", "high"), ()),
+    "choice": (("values",), ("weights",)),
+    "fixed": (("value",), ()),
+}
+#: Parameters that enter the model only through the hover trim (not batched): refused in a spec.
+TRIM_ONLY = ("ct_sigma", "solidity", "precone", "drag_delta0", "drag_delta2")
+_TOP_KEYS = {"seed", "residualize", "params", "analysis", "pilot", "parameters", "description"}
+_ANALYSIS_DEFAULTS: dict[str, Any] = {"delay_max_s": 0.5, "delay_points": 26, "gain_min": 0.1, "gain_max": 100.0,
+                                      "gain_points": 61, "f_min_hz": 0.1, "f_max_hz": 20.0, "n_freq": 500,
+                                      "chunk_size": 2000}
+MANIFEST = "manifest.json"
+
+
+# ----------------------------------------------------------------------------------------------
+# distributions
+
+
+@dataclass(frozen=True)
+class Distribution:
+    """One sampled quantity: ``group`` (``"parameters"`` or ``"pilot"``), ``name`` and the distribution."""
+
+    group: str
+    name: str
+    kind: str
+    args: dict
+
+    @property
+    def label(self) -> str:
+        return f"{self.group}.{self.name}"
+
+    def ppf(self, u: np.ndarray) -> np.ndarray:
+        """Inverse CDF at uniform draws ``u`` in (0, 1)."""
+        from scipy.special import ndtr, ndtri
+
+        a = self.args
+        if self.kind == "fixed":
+            return np.full(u.shape, float(a["value"]))
+        if self.kind == "uniform":
+            return a["low"] + u * (a["high"] - a["low"])
+        if self.kind == "triangular":
+            lo, mo, hi = a["low"], a["mode"], a["high"]
+            c = (mo - lo) / (hi - lo)
+            return np.where(u < c, lo + np.sqrt(u * (hi - lo) * (mo - lo)),
+                            hi - np.sqrt((1 - u) * (hi - lo) * (hi - mo)))
+        if self.kind == "choice":
+            vals = np.asarray(a["values"], dtype=float)
+            w = np.asarray(a.get("weights") or np.ones(vals.size), dtype=float)
+            cdf = np.cumsum(w) / w.sum()
+            return vals[np.minimum(np.searchsorted(cdf, u, side="right"), vals.size - 1)]
+        mean, std = float(a["mean"]), float(a["std"])
+        if self.kind == "normal":
+            mu, sig, fwd, inv = mean, std, (lambda x: x), (lambda y: y)
+        else:
+            sig = math.sqrt(math.log1p((std / mean) ** 2))
+            mu, fwd, inv = math.log(mean) - 0.5 * sig * sig, (lambda x: np.log(x)), (lambda y: np.exp(y))
+        if sig == 0:
+            return np.full(u.shape, mean)
+        lo, hi = a.get("low"), a.get("high")
+        plo = 0.0 if lo is None else float(ndtr((fwd(lo) - mu) / sig)) if (self.kind == "normal" or lo > 0) else 0.0
+        phi = 1.0 if hi is None else float(ndtr((fwd(hi) - mu) / sig))
+        return inv(mu + sig * ndtri(plo + u * (phi - plo)))
+
+    def to_dict(self) -> dict:
+        return {"group": self.group, "name": self.name, "distribution": self.kind, **self.args}
+
+
+def _number(where: str, value, lower: float | None = None, open_: bool = False) -> float:
+    if isinstance(value, bool) or not isinstance(value, (int, float)):
+        raise ValueError(f"{where}: value {value!r} is not a number")
+    x = float(value)
+    if not math.isfinite(x):
+        raise ValueError(f"{where}: value {x!r} is not finite")
+    if lower is not None and (x < lower or (open_ and x == lower)):
+        raise ValueError(f"{where}: value {x!r} outside the allowed range {'(' if open_ else '['}{lower:g}, inf)")
+    return x
+
+
+def _distribution(group: str, name: str, table, nominal: float | None, origin: str) -> Distribution:
+    where = f"{origin}: {group}.{name}"
+    if not isinstance(table, Mapping):
+        raise ValueError(f"{where}: expected a table with 'distribution' and its fields, got {table!r}")
+    kind = table.get("distribution")
+    if kind not in DISTRIBUTIONS:
+        raise ValueError(f"{where}.distribution: {kind!r} is not one of {', '.join(DISTRIBUTIONS)}")
+    req, opt = DISTRIBUTIONS[kind]
+    for k in table:
+        if k != "distribution" and k not in req + opt:
+            raise ValueError(f"{where}: unknown field {k!r} for a {kind} distribution (allowed: "
+                             f"{', '.join(req + opt)})")
+    for k in req:
+        if k not in table:
+            raise ValueError(f"{where}: a {kind} distribution needs {k!r}")
+    args: dict[str, Any] = {}
+    if kind in ("normal", "lognormal"):
+        args["std"] = _number(f"{where}.std", table["std"], 0.0)
+        mean = table.get("mean", nominal)
+        if mean is None:
+            raise ValueError(f"{where}: give 'mean'")
+        args["mean"] = _number(f"{where}.mean", mean, 0.0 if kind == "lognormal" else None, kind == "lognormal")
+        for k in ("low", "high"):
+            if k in table:
+                args[k] = _number(f"{where}.{k}", table[k])
+        if "low" in args and "high" in args and not args["low"] < args["high"]:
+            raise ValueError(f"{where}: low {args['low']!r} must be below high {args['high']!r}")
+        if kind == "lognormal" and "high" in args and args["high"] <= 0:
+            raise ValueError(f"{where}.high: value {args['high']!r} outside the allowed range (0, inf) (lognormal)")
+    elif kind in ("uniform", "triangular"):
+        for k in req:
+            args[k] = _number(f"{where}.{k}", table[k])
+        if not args["low"] < args["high"]:
+            raise ValueError(f"{where}: low {args['low']!r} must be below high {args['high']!r}")
+        if kind == "triangular" and not args["low"] <= args["mode"] <= args["high"]:
+            raise ValueError(f"{where}.mode: value {args['mode']!r} outside the allowed range "
+                             f"[{args['low']!r}, {args['high']!r}]")
+    elif kind == "choice":
+        vals = table["values"]
+        if not isinstance(vals, list) or not vals:
+            raise ValueError(f"{where}.values: expected a non-empty list of numbers")
+        args["values"] = [_number(f"{where}.values", v) for v in vals]
+        if "weights" in table:
+            w = table["weights"]
+            if not isinstance(w, list) or len(w) != len(vals):
+                raise ValueError(f"{where}.weights: expected {len(vals)} numbers (one per value)")
+            args["weights"] = [_number(f"{where}.weights", v, 0.0) for v in w]
+            if sum(args["weights"]) <= 0:
+                raise ValueError(f"{where}.weights: the weights sum to 0; allowed: non-negative, positive sum")
+    else:
+        args["value"] = _number(f"{where}.value", table["value"])
+    return Distribution(group, name, kind, args)
+
+
+def table1_spread() -> dict[str, tuple[float, float]]:
+    """Mean and sample standard deviation (ddof 1) of each pilot field over the three pilots of Table 1."""
+    rows = np.array([[getattr(PILOTS[k], f) for f in PILOT_FIELDS] for k in (1, 2, 3)])
+    return {f: (float(rows[:, j].mean()), float(rows[:, j].std(ddof=1))) for j, f in enumerate(PILOT_FIELDS)}
+
+
+# ----------------------------------------------------------------------------------------------
+# spec
+
+
+@dataclass(frozen=True)
+class MonteCarloSpec:
+    """A parsed Monte-Carlo spec (see the module docstring); plain data, picklable.
+
+    Attributes
+    ----------
+    base : dict
+        Nominal values of every parameter (:data:`rpcsym.parameters.NAMES`).
+    distributions : tuple of Distribution
+        In draw order (parameters by name, then pilot fields).
+    population : str or int
+        ``"table1"``, ``"pilots"`` or a pilot number.
+    """
+
+    base: dict
+    distributions: tuple
+    population: Any = 1
+    nominal_pilot: int = 1
+    seed: int = 0
+    residualize: bool = True
+    delays_s: tuple = ()
+    gains: tuple = ()
+    f_min_hz: float = 0.1
+    f_max_hz: float = 20.0
+    n_freq: int = 500
+    chunk_size: int = 2000
+    origin: str = "spec"
+
+    def to_dict(self) -> dict:
+        """JSON-able form (recorded in the manifest)."""
+        d = asdict(self)
+        d["distributions"] = [x.to_dict() for x in self.distributions]
+        d["delays_s"], d["gains"] = list(self.delays_s), list(self.gains)
+        d.pop("origin")
+        return d
+
+    @property
+    def columns(self) -> list[str]:
+        """Labels of the sampled values (``group.name``), in draw order."""
+        return [d.label for d in self.distributions]
+
+    def replace(self, **changes) -> "MonteCarloSpec":
+        from dataclasses import replace
+
+        return replace(self, **changes)
+
+
+def load_spec(path: str | Path) -> MonteCarloSpec:
+    """Read and validate a Monte-Carlo spec file.
+
+    Raises
+    ------
+    ValueError
+        Unreadable file, malformed TOML, unknown keys or parameter names, bad distributions (one line, naming the
+        field and the allowed range).
+    """
+    path = Path(path)
+    try:
+        text = path.read_text(encoding="utf-8")
+    except OSError as exc:
+        raise ValueError(f"cannot read spec {str(path)!r}: {exc.strerror or exc}") from None
+    try:
+        doc = tomllib.loads(text)
+    except tomllib.TOMLDecodeError as exc:
+        raise ValueError(f"malformed TOML in {str(path)!r}: {exc}") from None
+    return parse_spec(doc, origin=str(path), root=path.parent)
+
+
+def parse_spec(doc: Mapping[str, Any], origin: str = "spec", root: str | Path | None = None) -> MonteCarloSpec:
+    """Validate a spec given as a mapping (the parsed TOML); see :func:`load_spec`."""
+    for k in doc:
+        if k not in _TOP_KEYS:
+            raise ValueError(f"{origin}: unknown key {k!r} (allowed: {', '.join(sorted(_TOP_KEYS))})")
+    seed = doc.get("seed", 0)
+    if isinstance(seed, bool) or not isinstance(seed, int) or seed < 0:
+        raise ValueError(f"{origin}: seed: value {seed!r} must be a whole number >= 0")
+    residualize = doc.get("residualize", True)
+    if not isinstance(residualize, bool):
+        raise ValueError(f"{origin}: residualize: value {residualize!r} must be true or false")
+    if "params" in doc:
+        ppath = Path(str(doc["params"]))
+        if root is not None and not ppath.is_absolute():
+            ppath = Path(root) / ppath
+        base = Params.from_toml(ppath)
+    else:
+        base = bo105()
+    ana = doc.get("analysis", {})
+    if not isinstance(ana, Mapping):
+        raise ValueError(f"{origin}: [analysis] must be a table")
+    allowed = set(_ANALYSIS_DEFAULTS) | {"delays_s"}
+    for k in ana:
+        if k not in allowed:
+            raise ValueError(f"{origin}: analysis.{k}: unknown key (allowed: {', '.join(sorted(allowed))})")
+    a = dict(_ANALYSIS_DEFAULTS)
+    a.update(ana)
+    if "delays_s" in ana:
+        d = ana["delays_s"]
+        if not isinstance(d, list) or not d:
+            raise ValueError(f"{origin}: analysis.delays_s: expected a non-empty list of delays (s)")
+        delays = [_number(f"{origin}: analysis.delays_s", x, 0.0) for x in d]
+    else:
+        dmax = _number(f"{origin}: analysis.delay_max_s", a["delay_max_s"], 0.0, True)
+        npts = _count(f"{origin}: analysis.delay_points", a["delay_points"], 1)
+        delays = np.linspace(0.0, dmax, npts).tolist()
+    gmin = _number(f"{origin}: analysis.gain_min", a["gain_min"], 0.0, True)
+    gmax = _number(f"{origin}: analysis.gain_max", a["gain_max"], 0.0, True)
+    if not gmax > gmin:
+        raise ValueError(f"{origin}: analysis.gain_max: value {gmax!r} must exceed gain_min = {gmin!r}")
+    gains = np.geomspace(gmin, gmax, _count(f"{origin}: analysis.gain_points", a["gain_points"], 2)).tolist()
+    fmin = _number(f"{origin}: analysis.f_min_hz", a["f_min_hz"], 0.0, True)
+    fmax = _number(f"{origin}: analysis.f_max_hz", a["f_max_hz"], 0.0, True)
+    if not fmax > fmin:
+        raise ValueError(f"{origin}: analysis.f_max_hz: value {fmax!r} must exceed f_min_hz = {fmin!r}")
+    nfreq = _count(f"{origin}: analysis.n_freq", a["n_freq"], 10)
+    chunk = _count(f"{origin}: analysis.chunk_size", a["chunk_size"], 1)
+
+    dists: list[Distribution] = []
+    params = doc.get("parameters", {})
+    if not isinstance(params, Mapping):
+        raise ValueError(f"{origin}: [parameters] must be a table of distributions")
+    for name in sorted(params):
+        if name not in SPEC_BY_NAME:
+            hint = str(unknown_name_error(name))
+            raise ValueError(f"{origin}: parameters.{name}: {hint}")
+        if name in TRIM_ONLY:
+            raise ValueError(f"{origin}: parameters.{name}: enters the model only through the hover trim, which is "
+                             f"not sampled; give distributions of beta0, theta0, inflow, profile_drag instead")
+        dists.append(_distribution("parameters", name, params[name], base[name], origin))
+    pil = doc.get("pilot", {})
+    if not isinstance(pil, Mapping):
+        raise ValueError(f"{origin}: [pilot] must be a table")
+    population = pil.get("population", 1)
+    if population not in ("table1", "pilots") and not (isinstance(population, int) and not isinstance(population, bool)
+                                                       and population in PILOTS):
+        raise ValueError(f"{origin}: pilot.population: {population!r} is not one of 'table1', 'pilots', 1, 2, 3")
+    nominal = pil.get("nominal", 1)
+    if isinstance(nominal, bool) or nominal not in PILOTS:
+        raise ValueError(f"{origin}: pilot.nominal: {nominal!r} is not one of 1, 2, 3 (Table 1)")
+    for k in pil:
+        if k in ("population", "nominal"):
+            continue
+        if k not in PILOT_FIELDS:
+            raise ValueError(f"{origin}: pilot.{k}: unknown pilot field (allowed: population, nominal, "
+                             f"{', '.join(PILOT_FIELDS)})")
+    spread = table1_spread()
+    for f in PILOT_FIELDS:
+        if f in pil:
+            ref = getattr(PILOTS[population if isinstance(population, int) else nominal], f)
+            dists.append(_distribution("pilot", f, pil[f], ref, origin))
+        elif population == "table1":
+            mean, std = spread[f]
+            dists.append(Distribution("pilot", f, "lognormal", {"mean": mean, "std": std}))
+    return MonteCarloSpec(base=base.to_dict(), distributions=tuple(dists), population=population,
+                          nominal_pilot=int(nominal), seed=int(seed), residualize=residualize,
+                          delays_s=tuple(float(x) for x in delays), gains=tuple(float(x) for x in gains),
+                          f_min_hz=fmin, f_max_hz=fmax, n_freq=nfreq, chunk_size=chunk, origin=origin)
+
+
+def _count(where: str, value, minimum: int) -> int:
+    if isinstance(value, bool) or not isinstance(value, int) or value < minimum:
+        raise ValueError(f"{where}: value {value!r} must be a whole number >= {minimum}")
+    return int(value)
+
+
+# ----------------------------------------------------------------------------------------------
+# one chunk
+
+
+def draw(spec: MonteCarloSpec, index: int, size: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The samples of chunk ``index``: parameter array ``(size, len(NAMES))``, pilot array ``(size, 5)`` and the
+    sampled values ``(size, len(spec.distributions))``."""
+    rng = np.random.default_rng(np.random.SeedSequence(spec.seed, spawn_key=(int(index),)))
+    n_d = len(spec.distributions)
+    u = rng.random((size, n_d + 1))
+    u = np.clip(u, 1e-300, 1.0 - 2.0**-53)
+    values = np.empty((size, n_d))
+    for j, d in enumerate(spec.distributions):
+        values[:, j] = d.ppf(u[:, j])
+    P = parameter_array(spec.base if isinstance(spec.base, Mapping) else None, n=size)
+    P = np.array(P)
+    if isinstance(spec.population, int):
+        Q = pilot_array(spec.population, size)
+    elif spec.population == "pilots":
+        Q = pilot_array([PILOTS[1], PILOTS[2], PILOTS[3]])[np.minimum((u[:, n_d] * 3).astype(int), 2)]
+    else:
+        Q = pilot_array(spec.nominal_pilot, size)
+    cols = {n: i for i, n in enumerate(NAMES)}
+    for j, d in enumerate(spec.distributions):
+        if d.group == "parameters":
+            P[:, cols[d.name]] = values[:, j]
+        else:
+            Q[:, PILOT_FIELDS.index(d.name)] = values[:, j]
+    return P, Q, values
+
+
+def evaluate_chunk(spec: MonteCarloSpec, index: int, start: int, size: int) -> dict[str, np.ndarray]:
+    """Draw and evaluate one chunk (runs in a worker process or on a dask worker).
+
+    Returns
+    -------
+    dict
+        ``index, start, values, valid, gain, freq_hz, min_gain, min_delay_s, min_freq_hz, open_loop_unstable,
+        fallback`` (arrays; ``gain`` and ``freq_hz`` of shape ``(size, n_delays)``, ``nan`` for invalid samples).
+    """
+    P, Q, values = draw(spec, index, size)
+    bad, _ = invalid_parameters(P)
+    bad |= invalid_pilots(Q)
+    valid = ~bad
+    nd = len(spec.delays_s)
+    out = {"index": np.array(index), "start": np.array(start), "values": values, "valid": valid,
+           "gain": np.full((size, nd), np.nan), "freq_hz": np.full((size, nd), np.nan),
+           "min_gain": np.full(size, np.nan), "min_delay_s": np.full(size, np.nan),
+           "min_freq_hz": np.full(size, np.nan), "open_loop_unstable": np.zeros(size, dtype=bool),
+           "fallback": np.zeros(size, dtype=bool)}
+    ok = np.flatnonzero(valid)
+    if ok.size:
+        res = _critical_chunk(P[ok], Q[ok], None, np.asarray(spec.delays_s), spec.residualize, spec.f_min_hz,
+                              spec.f_max_hz, spec.n_freq, False)
+        for k in ("gain", "freq_hz", "min_gain", "min_delay_s", "min_freq_hz", "open_loop_unstable", "fallback"):
+            out[k][ok] = getattr(res, k)
+    return out
+
+
+# ----------------------------------------------------------------------------------------------
+# result
+
+
+@dataclass(eq=False)
+class MonteCarloResult:
+    """Statistics of a Monte-Carlo run.
+
+    Attributes
+    ----------
+    delays_s, gains : ndarray
+        The ``(tau_Y, G_Y)`` grid (s, -).
+    probability : ndarray, shape (n_delays, n_gains)
+        ``P(unstable)`` at each grid point over the valid samples.
+    min_gain : ndarray
+        Minimum critical gain of every valid sample (sample order).
+    gain : ndarray, shape (n_valid, n_delays)
+        ``G_crit(tau_Y)`` of every valid sample.
+    samples, valid, rejected, open_loop_unstable, fallback : int
+        Counts.
+    nominal_gain : ndarray, shape (n_delays,)
+        ``G_crit(tau_Y)`` of the nominal case (nominal parameters, the spec's nominal pilot).
+    nominal_min_gain : float
+    values : ndarray, shape (n_valid, n_sampled)
+        The sampled values of the valid samples (columns :attr:`columns`).
+    """
+
+    delays_s: np.ndarray
+    gains: np.ndarray
+    probability: np.ndarray
+    min_gain: np.ndarray
+    gain: np.ndarray
+    values: np.ndarray
+    columns: list
+    samples: int
+    valid: int
+    rejected: int
+    open_loop_unstable: int
+    fallback: int
+    nominal_gain: np.ndarray
+    nominal_min_gain: float
+    seed: int
+    elapsed_s: float = 0.0
+    chunks_computed: int = 0
+    chunks_total: int = 0
+    extra: dict = field(default_factory=dict)
+
+    def probability_at(self, gain: float = 1.0) -> np.ndarray:
+        """``P(unstable)`` at one gain over the delays (exact, from the samples)."""
+        unstable = (self.gain <= gain) | self._olu[:, None]
+        return unstable.mean(axis=0) if self.valid else np.full(self.delays_s.size, np.nan)
+
+    def summary(self) -> dict[str, Any]:
+        """JSON-able summary: counts, ``P(unstable)`` at ``G_Y = 1`` with its standard error, quantiles of the
+        minimum critical gain, the nominal case."""
+        n = max(self.valid, 1)
+        p1 = self.probability_at(1.0)
+        q = [0.01, 0.05, 0.25, 0.5, 0.75, 0.95, 0.99]
+        mg = self.min_gain
+        quant = {f"{100 * x:g}%": float(np.quantile(mg, x)) for x in q} if mg.size else {}
+        return {"samples": self.samples, "valid": self.valid, "rejected": self.rejected,
+                "open_loop_unstable": self.open_loop_unstable, "fallback": self.fallback, "seed": self.seed,
+                "p_unstable_any_delay_at_gain_1": float(np.mean((mg <= 1.0) | self._olu)) if mg.size else None,
+                "p_unstable_at_gain_1": [{"delay_s": float(d), "p": float(p), "stderr": float(math.sqrt(p * (1 - p) / n))}
+                                         for d, p in zip(self.delays_s, p1)],
+                "min_gain_quantiles": quant,
+                "nominal": {"min_gain": self.nominal_min_gain,
+                            "critical_gain": [{"delay_s": float(d), "gain": float(g)}
+                                              for d, g in zip(self.delays_s, self.nominal_gain)]},
+                "elapsed_s": self.elapsed_s, "chunks_computed": self.chunks_computed,
+                "chunks_total": self.chunks_total}
+
+    @property
+    def _olu(self) -> np.ndarray:
+        return self.extra.get("olu", np.zeros(self.valid, dtype=bool))
+
+    def plot(self, out_dir: str | Path) -> list[str]:
+        """Write ``probability.png`` (P(unstable) over the plane) and ``min_gain.png`` (histogram) to ``out_dir``."""
+        import matplotlib
+
+        matplotlib.use("Agg")
+        import matplotlib.pyplot as plt
+
+        out_dir = Path(out_dir)
+        paths = []
+        fig, ax = plt.subplots(figsize=(7.5, 5))
+        T, G = np.meshgrid(1e3 * self.delays_s, self.gains, indexing="ij")
+        levels = np.linspace(0, 1, 11)
+        cs = ax.contourf(T, G, self.probability, levels=levels, cmap="magma_r")
+        fig.colorbar(cs, ax=ax, label="P(unstable) (-)")
+        lines = ax.contour(T, G, self.probability, levels=[0.01, 0.1, 0.5, 0.9], colors="0.25", linewidths=0.8)
+        ax.clabel(lines, fmt="%.2g", fontsize="small")
+        fin = np.isfinite(self.nominal_gain)
+        ax.plot(1e3 * self.delays_s[fin], self.nominal_gain[fin], color="C0", linewidth=2.8,
+                label="nominal boundary G_crit(tau_Y)")
+        ax.axhline(1.0, color="0.1", linestyle=":", label="nominal loop G_Y = 1")
+        ax.set_yscale("log")
+        ax.set_ylim(self.gains[0], self.gains[-1])
+        ax.set_xlabel("delay tau_Y (ms)")
+        ax.set_ylabel("gain G_Y (-)")
+        ax.set_title(f"Probability of instability, {self.valid} samples")
+        ax.legend(loc="upper right", fontsize="small")
+        fig.tight_layout()
+        p = out_dir / "probability.png"
+        fig.savefig(p, dpi=120)
+        plt.close(fig)
+        paths.append(str(p))
+        fig, ax = plt.subplots(figsize=(7, 4.5))
+        mg = self.min_gain[np.isfinite(self.min_gain) & (self.min_gain > 0)]
+        if mg.size:
+            bins = np.geomspace(mg.min(), mg.max() * 1.0001, 50) if mg.max() > mg.min() else 10
+            ax.hist(mg, bins=bins, color="C7", label=f"{mg.size} samples")
+        ax.axvline(self.nominal_min_gain, color="C0", linewidth=2.8, label=f"nominal: {self.nominal_min_gain:.3g}")
+        ax.axvline(1.0, color="0.1", linestyle=":", label="G_Y = 1")
+        ax.set_xscale("log")
+        ax.set_xlabel("minimum critical gain min_tau G_crit (-)")
+        ax.set_ylabel("samples (-)")
+        ax.set_title("Distribution of the minimum critical gain")
+        ax.legend(fontsize="small")
+        fig.tight_layout()
+        p = out_dir / "min_gain.png"
+        fig.savefig(p, dpi=120)
+        plt.close(fig)
+        paths.append(str(p))
+        return paths
+
+
+def _aggregate(spec: MonteCarloSpec, chunks: Sequence[Mapping[str, np.ndarray]], samples: int) -> MonteCarloResult:
+    chunks = sorted(chunks, key=lambda c: int(c["start"]))
+    valid = np.concatenate([np.asarray(c["valid"], dtype=bool) for c in chunks])
+    gain = np.concatenate([np.asarray(c["gain"]) for c in chunks])[valid]
+    mg = np.concatenate([np.asarray(c["min_gain"]) for c in chunks])[valid]
+    olu = np.concatenate([np.asarray(c["open_loop_unstable"], dtype=bool) for c in chunks])[valid]
+    fb = int(sum(np.asarray(c["fallback"]).sum() for c in chunks))
+    values = np.concatenate([np.asarray(c["values"]) for c in chunks])[valid]
+    gains = np.asarray(spec.gains)
+    delays = np.asarray(spec.delays_s)
+    prob = np.zeros((delays.size, gains.size))
+    for a in range(0, gain.shape[0], 20000):
+        g = gain[a:a + 20000]
+        unst = (g[:, :, None] <= gains[None, None, :]) | olu[a:a + 20000, None, None]
+        prob += unst.sum(axis=0)
+    nv = int(valid.sum())
+    prob = prob / nv if nv else np.full_like(prob, np.nan)
+    nominal = _nominal(spec)
+    return MonteCarloResult(delays, gains, prob, mg, gain, values, spec.columns, samples, nv, int(valid.size - nv),
+                            int(olu.sum()), fb, nominal.gain[0], float(nominal.min_gain[0]), spec.seed,
+                            extra={"olu": olu})
+
+
+def _nominal(spec: MonteCarloSpec) -> BatchCritical:
+    P = parameter_array(spec.base)
+    Q = pilot_array(spec.nominal_pilot, 1)
+    return _critical_chunk(P, Q, None, np.asarray(spec.delays_s), spec.residualize, spec.f_min_hz, spec.f_max_hz,
+                           spec.n_freq)
+
+
+# ----------------------------------------------------------------------------------------------
+# run
+
+
+def _chunk_path(out: Path, index: int) -> Path:
+    return out / f"chunk_{index:05d}.npz"
+
+
+def _write_chunk(out: Path, result: Mapping[str, np.ndarray]) -> None:
+    path = _chunk_path(out, int(result["index"]))
+    tmp = path.with_name(path.name + ".tmp")
+    with open(tmp, "wb") as fh:
+        np.savez(fh, **result)
+    os.replace(tmp, path)
+
+
+def _read_chunk(out: Path, index: int) -> dict | None:
+    path = _chunk_path(out, index)
+    if not path.exists():
+        return None
+    try:
+        with np.load(path) as z:
+            return {k: z[k] for k in z.files}
+    except Exception:  # a damaged file is recomputed
+        return None
+
+
+def _manifest(spec: MonteCarloSpec, samples: int) -> dict:
+    n_chunks = -(-samples // spec.chunk_size)
+    return {"format": "rpcsym-montecarlo-1", "samples": samples, "seed": spec.seed, "chunk_size": spec.chunk_size,
+            "n_chunks": n_chunks, "columns": spec.columns, "spec": spec.to_dict()}
+
+
+def _prepare_out(out: Path, manifest: dict, resume: bool) -> None:
+    path = out / MANIFEST
+    if path.exists():
+        try:
+            old = json.loads(path.read_text(encoding="utf-8"))
+        except (OSError, ValueError):
+            raise ValueError(f"out {str(out)!r}: unreadable {MANIFEST}; choose another directory") from None
+        if not resume:
+            raise ValueError(f"out {str(out)!r} already holds a Monte-Carlo run; pass resume (--resume) to continue "
+                             f"it or choose another directory")
+        for k in ("samples", "seed", "chunk_size", "spec"):
+            if old.get(k) != manifest[k]:
+                what = k if k == "spec" else f"{k} {old.get(k)!r} != {manifest[k]!r}"
+                raise ValueError(f"resume: {str(out)!r} holds a different run ({what}); use the same spec, "
+                                 f"samples, seed and chunk size, or another directory")
+        return
+    out.mkdir(parents=True, exist_ok=True)
+    tmp = path.with_name(MANIFEST + ".tmp")
+    tmp.write_text(json.dumps(manifest, indent=2, allow_nan=False), encoding="utf-8")
+    os.replace(tmp, path)
+
+
+def _ignore_sigint():
+    import signal
+
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+
+
+def _connect(scheduler: str, timeout: float):
+    import logging
+
+    try:
+        from distributed import Client
+    except ImportError:
+        raise ValueError("scheduler: dask.distributed is not installed (pip install 'dask[distributed]')") from None
+    log = logging.getLogger("distributed")
+    level = log.level
+    log.setLevel(logging.CRITICAL)
+    try:
+        return Client(scheduler, timeout=f"{timeout}s")
+    except Exception as exc:  # unreachable, refused, bad address
+        msg = " ".join(str(exc).split()) or type(exc).__name__
+        raise ValueError(f"scheduler {scheduler!r}: cannot connect ({msg})") from None
+    finally:
+        log.setLevel(level)
+
+
+def run_montecarlo(spec: MonteCarloSpec | str | Path, samples: int, *, out: str | Path | None = None,
+                   seed: int | None = None, chunk_size: int | None = None, workers: int | None = None,
+                   client=None, scheduler: str | None = None, scheduler_timeout: float = 10.0,
+                   resume: bool = False, progress: bool = False,
+                   on_chunk: Callable[[dict], None] | None = None) -> MonteCarloResult:
+    """Run a Monte-Carlo robustness analysis.
+
+    Parameters
+    ----------
+    spec : MonteCarloSpec or path
+        See :func:`load_spec`.
+    samples : int
+        Number of samples, >= 1.
+    out : path, optional
+        Directory for ``manifest.json``, one ``chunk_NNNNN.npz`` per finished chunk, ``result.npz``,
+        ``summary.json``. Without it everything stays in memory.
+    seed, chunk_size : int, optional
+        Override the spec's.
+    workers : int, optional
+        Local processes (default ``os.cpu_count()``; 1: this process). Ignored with a dask client.
+    client : dask.distributed.Client, optional
+        Run the chunks on this dask cluster.
+    scheduler : str, optional
+        Address of a dask scheduler to connect to (instead of ``client``).
+    scheduler_timeout : float
+        Seconds to wait for the scheduler.
+    resume : bool
+        Continue the run in ``out``: chunks already written are not recomputed.
+    progress : bool
+        Show a progress bar (tqdm, on stderr).
+    on_chunk : callable, optional
+        Called with each finished chunk's arrays, after it is written.
+
+    Returns
+    -------
+    MonteCarloResult
+
+    Raises
+    ------
+    ValueError
+        Bad spec, ``samples < 1``, an unreachable scheduler, ``out`` holding another run (or any run without
+        ``resume``).
+    """
+    t0 = time.perf_counter()
+    if not isinstance(spec, MonteCarloSpec):
+        spec = load_spec(spec)
+    if isinstance(samples, bool) or not isinstance(samples, (int, np.integer)) or samples < 1:
+        raise ValueError(f"samples: value {samples!r} outside the allowed range [1, inf) (a whole number)")
+    samples = int(samples)
+    if seed is not None:
+        if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or seed < 0:
+            raise ValueError(f"seed: value {seed!r} must be a whole number >= 0")
+        spec = spec.replace(seed=int(seed))
+    if chunk_size is not None:
+        if isinstance(chunk_size, bool) or not isinstance(chunk_size, (int, np.integer)) or chunk_size < 1:
+            raise ValueError(f"chunk_size: value {chunk_size!r} outside the allowed range [1, inf)")
+        spec = spec.replace(chunk_size=int(chunk_size))
+    if workers is not None and (isinstance(workers, bool) or int(workers) < 1):
+        raise ValueError(f"workers: value {workers!r} outside the allowed range [1, inf)")
+    if resume and out is None:
+        raise ValueError("resume needs out (--out DIR) holding the interrupted run")
+    manifest = _manifest(spec, samples)
+    n_chunks = manifest["n_chunks"]
+    bounds = [(i, i * spec.chunk_size, min(spec.chunk_size, samples - i * spec.chunk_size)) for i in range(n_chunks)]
+    own_client = None
+    if scheduler is not None and client is None:
+        own_client = client = _connect(scheduler, scheduler_timeout)
+    outp = Path(out) if out is not None else None
+    done: dict[int, dict] = {}
+    try:
+        if outp is not None:
+            _prepare_out(outp, manifest, resume)
+            if resume:
+                for i, _, _ in bounds:
+                    c = _read_chunk(outp, i)
+                    if c is not None:
+                        done[i] = c
+        todo = [b for b in bounds if b[0] not in done]
+        bar = None
+        if progress:
+            from tqdm import tqdm
+
+            bar = tqdm(total=samples, unit="sample", desc="montecarlo", dynamic_ncols=True,
+                       initial=sum(b[2] for b in bounds if b[0] in done))
+
+        def finished(res: dict) -> None:
+            if outp is not None:
+                _write_chunk(outp, res)
+            done[int(res["index"])] = res
+            if bar is not None:
+                bar.update(int(np.asarray(res["valid"]).size))
+            if on_chunk is not None:
+                on_chunk(res)
+
+        try:
+            _execute(spec, todo, finished, workers, client)
+        finally:
+            if bar is not None:
+                bar.close()
+    finally:
+        if own_client is not None:
+            own_client.close()
+    result = _aggregate(spec, list(done.values()), samples)
+    result.elapsed_s = time.perf_counter() - t0
+    result.chunks_total, result.chunks_computed = n_chunks, len(todo)
+    if outp is not None:
+        with open(outp / "result.npz.tmp", "wb") as fh:
+            np.savez(fh, delays_s=result.delays_s, gains=result.gains, probability=result.probability,
+                     min_gain=result.min_gain, gain=result.gain, values=result.values,
+                     nominal_gain=result.nominal_gain)
+        os.replace(outp / "result.npz.tmp", outp / "result.npz")
+        (outp / "summary.json").write_text(json.dumps(_jsonable(result.summary()), indent=2, allow_nan=False),
+                                           encoding="utf-8")
+    return result
+
+
+def _jsonable(obj):
+    if isinstance(obj, dict):
+        return {k: _jsonable(v) for k, v in obj.items()}
+    if isinstance(obj, list):
+        return [_jsonable(v) for v in obj]
+    if isinstance(obj, float) and not math.isfinite(obj):
+        return None
+    return obj
+
+
+def _execute(spec: MonteCarloSpec, todo: list, finished: Callable[[dict], None], workers: int | None, client) -> None:
+    if not todo:
+        return
+    if client is not None:
+        from distributed import as_completed
+
+        futures = [client.submit(evaluate_chunk, spec, i, start, size, pure=False) for i, start, size in todo]
+        try:
+            for fut in as_completed(futures):
+                finished(fut.result())
+        except BaseException:
+            client.cancel(futures)
+            raise
+        return
+    workers = (os.cpu_count() or 1) if workers is None else int(workers)
+    if workers == 1 or len(todo) == 1:
+        for i, start, size in todo:
+            finished(evaluate_chunk(spec, i, start, size))
+        return
+    import multiprocessing
+    from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
+
+    env = single_threaded_env()
+    env.__enter__()  # inherited by the worker processes, which start on the first submits
+    pool = ProcessPoolExecutor(max_workers=min(workers, len(todo)), mp_context=multiprocessing.get_context("spawn"),
+                               initializer=_ignore_sigint)
+    try:
+        pending = set()
+        queue = list(todo)
+        # keep at most 2 chunks per worker in flight (bounded memory, quick stop on interrupt)
+        while queue or pending:
+            while queue and len(pending) < 2 * workers:
+                i, start, size = queue.pop(0)
+                pending.add(pool.submit(evaluate_chunk, spec, i, start, size))
+            ready, pending = wait(pending, return_when=FIRST_COMPLETED)
+            for fut in ready:
+                finished(fut.result())
+    except BaseException:
+        for fut in pending:
+            fut.cancel()
+        pool.shutdown(wait=True, cancel_futures=True)
+        raise
+    finally:
+        env.__exit__(None, None, None)
+    pool.shutdown(wait=True)
