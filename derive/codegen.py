@@ -148,6 +148,24 @@ def generate_matrices(model: Model) -> str:
     return _render(ctx)
 
 
+def _forward_derivatives(expr, params, dsym):
+    """Nonzero total derivatives of one CSE expression with respect to each parameter (forward mode).
+
+    ``d expr/d p_k = partial expr/partial p_k + sum_x partial expr/partial x * (d x/d p_k)`` over the CSE
+    intermediates ``x`` it uses, whose derivatives ``dsym[(x, k)]`` are already known.
+    Returns a list of ``(k, derivative)``.
+    """
+    frees = list(sp.ordered(expr.free_symbols))
+    out = []
+    for k, pk in enumerate(params):
+        terms = [expr.diff(pk)] if pk in expr.free_symbols else []
+        terms += [expr.diff(x) * dsym[(x, k)] for x in frees if (x, k) in dsym]
+        d = sp.Add(*terms)
+        if d != 0:
+            out.append((k, d))
+    return out
+
+
 def generate_derivatives(model: Model) -> str:
     """Source of ``generated/<variant>_derivatives.py`` (forward accumulation on the CSE graph)."""
     printer = ModelPrinter()
@@ -161,36 +179,14 @@ def generate_derivatives(model: Model) -> str:
     body = []
     for s, e in repl:
         body.append(f"{printer.doprint(s)} = {printer.doprint(e)}")
-        frees = [x for x in sp.ordered(e.free_symbols)]
-        for k, pk in enumerate(params):
-            terms = []
-            if pk in e.free_symbols:
-                terms.append(e.diff(pk))
-            for x in frees:
-                dx = dsym.get((x, k))
-                if dx is not None:
-                    terms.append(e.diff(x) * dx)
-            if terms:
-                d = sp.Add(*terms)
-                if d != 0:
-                    name = sp.Symbol(f"d{s}_{k}")
-                    body.append(f"{name} = {printer.doprint(d)}")
-                    dsym[(s, k)] = name
+        for k, d in _forward_derivatives(e, params, dsym):
+            name = sp.Symbol(f"d{s}_{k}")
+            body.append(f"{name} = {printer.doprint(d)}")
+            dsym[(s, k)] = name
     grouped = {n: [] for n in MATRIX_NAMES}
     for (name, (i, j), _), red in zip(outs, reduced):
-        frees = [x for x in sp.ordered(red.free_symbols)]
-        for k, pk in enumerate(params):
-            terms = []
-            if pk in red.free_symbols:
-                terms.append(red.diff(pk))
-            for x in frees:
-                dx = dsym.get((x, k))
-                if dx is not None:
-                    terms.append(red.diff(x) * dx)
-            if terms:
-                d = sp.Add(*terms)
-                if d != 0:
-                    grouped[name].append((f"{k}, {i}, {j}", printer.doprint(d)))
+        for k, d in _forward_derivatives(red, params, dsym):
+            grouped[name].append((f"{k}, {i}, {j}", printer.doprint(d)))
     ctx = _common_context(model)
     n = len(MATRIX_PARAMETERS)
     ctx.update(
