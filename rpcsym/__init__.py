@@ -8,10 +8,11 @@ Main entry points: :class:`Params` / :func:`bo105` (data), :class:`Rotorcraft` (
 :func:`bode_response`, :func:`nyquist_response`, :mod:`rpcsym.trim` (``rpcsym.trim(params)`` or
 :func:`apply_trim`), :mod:`rpcsym.studies`, :mod:`rpcsym.calibrate`.
 """
-from . import trim
+from . import gradient, trim
 from .analysis import *  # noqa: F401,F403
 from .analysis import __all__ as _analysis_all
 from .delay_roots import DelayRoots, rightmost_roots
+from .gradient import Gradient
 from .root_count import count_map, unstable_count
 from .simulate import SimulationResult, simulate
 from .params import Params, bo105
@@ -21,5 +22,5 @@ from .trim import TrimResult, apply_trim
 __version__ = "0.1.0"
 
 __all__ = ["Params", "bo105", "Rotorcraft", "STATES", "INPUTS", "trim", "TrimResult", "apply_trim",
-           "rightmost_roots", "DelayRoots", "unstable_count", "count_map", "simulate", "SimulationResult",
+           "gradient", "Gradient", "rightmost_roots", "DelayRoots", "unstable_count", "count_map", "simulate", "SimulationResult",
            "__version__", *_analysis_all]

@@ -482,6 +482,12 @@ class Gradient:
                                  -abs(r["per_unit"] if math.isnan(r["normalised"]) else r["normalised"])))
         return rows
 
+    def __repr__(self) -> str:
+        crit = self.critical.get("gain") if isinstance(self.critical, dict) else None
+        low = self.min_gain.get("gain") if isinstance(self.min_gain, dict) else None
+        return (f"Gradient(delay_s={self.delay_s!r}, critical_gain={crit!r}, min_gain={low!r}, "
+                f"{len(self.parameters)} parameters, {len(self.modes or {})} modes)")
+
     def to_dict(self) -> dict[str, Any]:
         """Plain types for JSON: the keys of the issue (``critical_gain, d_critical_gain, min_gain, d_min_gain,
         d_min_delay, modes``) plus ``delay_s, critical, d_critical_freq_hz, d_min_freq_hz, values, units,

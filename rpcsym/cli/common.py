@@ -21,10 +21,12 @@ Options
 -------
 ``--set NAME=VALUE``
     Change one parameter (repeat the option for several). Unknown names are refused with the closest
-    registered name suggested; values are validated against the parameter's range. Setting
-    ``ct_sigma`` re-trims the hover (``beta0, theta0, inflow, profile_drag``) with
-    :func:`rpcsym.trim.apply_trim` when that function exists; a trim output given explicitly by
-    another ``--set`` wins over the trim.
+    registered name suggested; values are validated against the parameter's range. Setting a
+    parameter that acts only through the hover trim (:data:`TRIM_INPUTS`: ``ct_sigma``, ``solidity``,
+    ``precone``, ``drag_delta0``, ``drag_delta2``) re-trims the hover (``beta0, theta0, inflow,
+    profile_drag``) with :func:`rpcsym.trim.apply_trim`; a trim output given explicitly by another
+    ``--set`` wins over the trim. Other parameters change alone, the trim frozen (as the paper's
+    one-at-a-time studies do).
 ``--params FILE.toml``
     Start from a parameter file (``[parameters]`` table; names not given come from the nominal BO105).
 ``--rigid-pitch``
@@ -33,8 +35,6 @@ Options
 from __future__ import annotations
 
 import argparse
-import importlib
-import importlib.util
 import json
 import math
 import sys
@@ -45,6 +45,7 @@ import numpy as np
 from rpcsym.parameters import SPEC_BY_NAME, unknown_name_error
 from rpcsym.params import Params, bo105
 from rpcsym.rotorcraft import Rotorcraft
+from rpcsym.trim import apply_trim
 
 __all__ = [
     "add_params_arguments", "add_vehicle_arguments", "add_json_argument", "parse_set",
@@ -53,6 +54,8 @@ __all__ = [
 
 #: Parameters written by the hover trim (``rpcsym.trim.apply_trim``).
 TRIM_OUTPUTS = ("beta0", "theta0", "inflow", "profile_drag")
+#: Parameters that act only through the hover trim: setting one re-trims.
+TRIM_INPUTS = ("ct_sigma", "solidity", "precone", "drag_delta0", "drag_delta2")
 
 
 def add_params_arguments(parser: argparse.ArgumentParser) -> None:
@@ -103,14 +106,6 @@ def parse_set(items: Iterable[str] | None) -> dict[str, float]:
     return out
 
 
-def _apply_trim_if_available(params: Params) -> Params:
-    if importlib.util.find_spec("rpcsym.trim") is None:
-        return params
-    mod = importlib.import_module("rpcsym.trim")
-    fn = getattr(mod, "apply_trim", None)
-    return fn(params) if callable(fn) else params
-
-
 def params_from_args(args: argparse.Namespace) -> Params:
     """The parameter set given by ``--params`` and ``--set`` (default: the nominal BO105).
 
@@ -124,8 +119,8 @@ def params_from_args(args: argparse.Namespace) -> Params:
     changes = parse_set(getattr(args, "set", None))
     if changes:
         params = params.replace(**changes)
-    if "ct_sigma" in changes:
-        params = _apply_trim_if_available(params)
+    if any(name in changes for name in TRIM_INPUTS):
+        params = apply_trim(params)
         explicit = {k: v for k, v in changes.items() if k in TRIM_OUTPUTS}
         if explicit:
             params = params.replace(**explicit)
