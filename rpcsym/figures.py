@@ -1,4 +1,4 @@
-"""Printable figures of the studies, the hover trim and the modes (matplotlib, Agg backend).
+"""Printable figures of the studies, the hover trim, the modes and the delayed-loop analyses (matplotlib, Agg).
 
 Every figure has labelled axes with units, a legend and the nominal case drawn thick black. The functions
 return the ``matplotlib.figure.Figure``; :func:`save` writes it (PNG at 150 dpi by default, or PDF/SVG by
@@ -15,7 +15,8 @@ import numpy as np
 if TYPE_CHECKING:  # pragma: no cover
     from .studies import StudyResult
 
-__all__ = ["use_agg", "study_figure", "summary_figure", "trim_figure", "modes_figure", "save", "case_styles", "SIMULATOR_POINT"]
+__all__ = ["use_agg", "study_figure", "summary_figure", "trim_figure", "modes_figure", "count_map_figure",
+           "simulation_figure", "tornado_figure", "montecarlo_figure", "save", "case_styles", "SIMULATOR_POINT"]
 
 #: The flight-simulator PAO (MODEL.md section 4): gain 2.5 x nominal at 100 ms added + about 40 ms latency.
 SIMULATOR_POINT = (0.14, 2.5)
@@ -266,6 +267,165 @@ def modes_figure(rows: Sequence[dict], fig=None):
     ax2.set_title("low-frequency detail (|Im| < 30 rad/s)", fontsize=10)
     ax1.legend(fontsize=8, loc="best")
     fig.suptitle("Eigenvalues of the 6-DOF air-resonance model, hover SLS", fontsize=11)
+    return fig
+
+
+def count_map_figure(cmap, min_point=None, marks: Sequence[tuple[float, float, str, str]] = (), fig=None):
+    """The filled unstable-root-count map of the delayed loop with its boundary and the simulator point.
+
+    Parameters
+    ----------
+    cmap : rpcsym.root_count.CountMap
+        From :func:`rpcsym.count_map` (delays in s, gains on a log grid).
+    min_point : (gain, delay_s, freq_hz), optional
+        The lowest point of the boundary, marked.
+    marks : sequence of (delay_s, gain, label, color)
+        Further points (e.g. the simulated cases), drawn as diamonds.
+    """
+    plt = _pyplot()
+    if fig is None:
+        fig = plt.figure(figsize=(9.0, 7.2))
+    else:
+        fig.clear()
+    ax = fig.add_subplot(1, 1, 1)
+    sim_label = f"simulator PAO ({SIMULATOR_POINT[1]:g} x nominal, {SIMULATOR_POINT[0]:g} s)"
+    cmap.plot(ax=ax, unit="s", points=[(SIMULATOR_POINT[0], SIMULATOR_POINT[1], sim_label)], nominal_gain=1.0)
+    if min_point is not None:
+        g, t, f = (float(v) for v in min_point)
+        ax.plot([t], [g], marker="o", markersize=8, color="white", markeredgecolor="black", linestyle="none",
+                zorder=6, label=f"lowest point G_Y = {g:.3g} at {1e3 * t:.0f} ms, {f:.2f} Hz")
+    for t, g, label, color in marks:
+        ax.plot([t], [g], marker="D", markersize=7, color=color, markeredgecolor="black", linestyle="none",
+                zorder=6, label=label)
+    ax.set_xlabel(r"time delay $\tau_Y$ (s)")
+    ax.set_ylabel(r"gain $G_Y$ (-, multiple of the nominal gearing)")
+    ax.set_title("Unstable closed-loop roots of 1 + G_Y exp(-s tau_Y) H_nom(s), pilot 1 (hover, SLS)\n"
+                 "arrows: side where a root pair has entered the right half-plane", fontsize=10)
+    ax.legend(loc="upper center", bbox_to_anchor=(0.5, -0.11), ncol=2, fontsize=8, frameon=False)
+    fig.subplots_adjust(left=0.09, right=0.98, top=0.91, bottom=0.27)
+    return fig
+
+
+def simulation_figure(cases: Sequence[dict], fig=None):
+    """Time responses of the delayed loop at a few points, side by side.
+
+    Parameters
+    ----------
+    cases : sequence of dict
+        Each ``{"sim": SimulationResult, "label": str, "root": complex}``: the simulation (with a seat
+        acceleration), a column title and the rightmost characteristic root (rad/s). The envelope
+        ``exp(Re(s) t)`` of the root is drawn through the last peak of each response.
+    """
+    plt = _pyplot()
+    n = len(cases)
+    if fig is None:
+        fig = plt.figure(figsize=(5.4 * n + 0.6, 6.4))
+    else:
+        fig.clear()
+    axes = fig.subplots(2, n, sharex=True, squeeze=False,
+                        gridspec_kw={"hspace": 0.12, "wspace": 0.22, "left": 0.08, "right": 0.98,
+                                     "top": 0.80, "bottom": 0.10})
+    for j, case in enumerate(cases):
+        sim, root = case["sim"], complex(case["root"])
+        a_seat = sim.seat_acceleration if sim.seat_acceleration is not None else sim.y
+        ax1, ax2 = axes[0, j], axes[1, j]
+        ax1.plot(sim.t, a_seat, color="black", linewidth=1.2, label="lateral seat acceleration a_Y")
+        # envelope of the rightmost root through the largest late peak
+        late = sim.t >= 0.5 * sim.t[-1]
+        if np.any(late):
+            k = np.flatnonzero(late)[np.argmax(np.abs(a_seat[late]))]
+            env = abs(a_seat[k]) * np.exp(root.real * (sim.t - sim.t[k]))
+            keep = sim.t >= 0.25 * sim.t[-1]
+            ax1.plot(sim.t[keep], env[keep], color="tab:red", linewidth=1.0, linestyle="--",
+                     label=f"envelope exp(Re(s) t), Re(s) = {root.real:+.4f} 1/s")
+            ax1.plot(sim.t[keep], -env[keep], color="tab:red", linewidth=1.0, linestyle="--")
+        ax2.plot(sim.t, sim.stick, color="black", linewidth=1.2, label="pilot stick delta_Y")
+        ax2.plot(sim.t, sim.u, color="tab:blue", linewidth=0.9, linestyle="--",
+                 label="at the controls (delayed, x G_Y, + 1 % pulse)")
+        rate = sim.growth_rate()
+        ax1.set_title(f"{case['label']}\nG_Y = {sim.gain:.3g}, tau_Y = {1e3 * sim.delay:.0f} ms: simulated growth "
+                      f"{rate:+.4f} 1/s,\nrightmost root {root.real:+.4f} {root.imag:+.3f}j rad/s "
+                      f"({abs(root.imag) / (2 * math.pi):.2f} Hz)", fontsize=9)
+        ax1.set_ylabel("seat acceleration a_Y (m/s^2)")
+        ax2.set_ylabel("lateral stick (%)")
+        ax2.set_xlabel("time t (s)")
+        for ax in (ax1, ax2):
+            ax.grid(True, alpha=0.3)
+            ax.legend(loc="upper right", fontsize=7)
+        ax2.set_xlim(sim.t[0], sim.t[-1])
+    fig.suptitle("Delayed closed loop, pilot 1: response to a 1 % lateral stick pulse of 50 ms", fontsize=11)
+    return fig
+
+
+def tornado_figure(gradient, top: int = 12, fig=None):
+    """The tornado plot of :meth:`rpcsym.gradient.Gradient.plot` on a figure sized for its labels."""
+    plt = _pyplot()
+    if fig is None:
+        fig = plt.figure(figsize=(8.5, 0.38 * top + 2.2))
+    else:
+        fig.clear()
+    ax = fig.add_subplot(1, 1, 1)
+    gradient.plot(ax=ax, top=top)
+    drawn = [t.get_text() for t in ax.get_yticklabels()]
+    negative = [n for n in drawn if gradient.values.get(n, 0.0) < 0]
+    if negative:
+        fig.text(0.01, 0.005, "negative parameters (" + ", ".join(negative) + "): p/G dG/dp is the effect of a "
+                 "larger magnitude; see dG/dp for the sign", fontsize=7, color="0.3", ha="left", va="bottom")
+    fig.tight_layout(rect=(0, 0.03 if negative else 0, 1, 1))
+    return fig
+
+
+def montecarlo_figure(result, fig=None):
+    """Monte-Carlo over the pilot population: ``P(unstable)`` over the plane and the minimum-gain histogram.
+
+    Parameters
+    ----------
+    result : rpcsym.montecarlo.MonteCarloResult
+        Its ``delays_s, gains, probability, nominal_gain, min_gain, nominal_min_gain, valid`` are used.
+    """
+    plt = _pyplot()
+    if fig is None:
+        fig = plt.figure(figsize=(12.0, 5.2))
+    else:
+        fig.clear()
+    ax1, ax2 = fig.subplots(1, 2, gridspec_kw={"width_ratios": (1.35, 1.0), "wspace": 0.25, "left": 0.06,
+                                                "right": 0.98, "top": 0.86, "bottom": 0.12})
+    d = np.asarray(result.delays_s, float)
+    g = np.asarray(result.gains, float)
+    T, G = np.meshgrid(d, g, indexing="ij")
+    cs = ax1.contourf(T, G, result.probability, levels=np.linspace(0.0, 1.0, 11), cmap="magma_r")
+    fig.colorbar(cs, ax=ax1, label="P(unstable) (-)")
+    lines = ax1.contour(T, G, result.probability, levels=[0.05, 0.5, 0.95], colors="0.3", linewidths=0.8)
+    ax1.clabel(lines, fmt="%.2g", fontsize=7)
+    nom = np.asarray(result.nominal_gain, float)
+    fin = np.isfinite(nom)
+    ax1.plot(d[fin], nom[fin], color="black", linewidth=2.6, label="nominal pilot 1: boundary G_crit(tau_Y)")
+    ax1.axhline(1.0, color="crimson", linewidth=2.0, label="nominal gain G_Y = 1")
+    ax1.plot([SIMULATOR_POINT[0]], [SIMULATOR_POINT[1]], marker="*", markersize=13, color="orange",
+             markeredgecolor="black", linestyle="none", label="simulator PAO (2.5 x nominal, 0.14 s)")
+    ax1.set_yscale("log")
+    ax1.set_xlim(d[0], d[-1])
+    ax1.set_ylim(g[0], g[-1])
+    ax1.set_xlabel(r"time delay $\tau_Y$ (s)")
+    ax1.set_ylabel(r"gain $G_Y$ (-, multiple of the nominal gearing)")
+    ax1.set_title(f"probability of instability over {result.valid} pilots", fontsize=10)
+    ax1.legend(loc="lower right", fontsize=8, framealpha=0.9)
+    mg = np.asarray(result.min_gain, float)
+    mg = mg[np.isfinite(mg) & (mg > 0)]
+    if mg.size:
+        bins = np.geomspace(mg.min(), mg.max() * 1.0001, 30) if mg.max() > mg.min() else 10
+        ax2.hist(mg, bins=bins, color="0.6", label=f"{mg.size} sampled pilots")
+    ax2.axvline(result.nominal_min_gain, color="black", linewidth=2.6,
+                label=f"nominal pilot 1: {result.nominal_min_gain:.3g}")
+    ax2.axvline(1.0, color="crimson", linewidth=2.0, label="G_Y = 1 (nominal gain)")
+    ax2.set_xscale("log")
+    ax2.set_xlabel("minimum critical gain over all delays (-)")
+    ax2.set_ylabel("pilots (-)")
+    ax2.set_title("lowest point of each pilot's stability map", fontsize=10)
+    ax2.grid(True, which="both", alpha=0.3)
+    ax2.legend(fontsize=8)
+    fig.suptitle("Monte-Carlo over the pilot population (Table 1 spread, lognormal per parameter), nominal BO105",
+                 fontsize=11)
     return fig
 
 

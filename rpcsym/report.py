@@ -8,7 +8,13 @@ Contents of the output folder (all linked from ``index.md``):
 * ``parameters.md`` - the parameter set used, with units, sources and status;
 * per study of MODEL.md section 8: ``study_<name>.png`` (stability map and Bode plot), ``<name>.json``
   (summary and every curve), ``<name>_critical_gain.csv``, ``<name>_bode.csv``, ``<name>_branches.csv``;
-* ``summary.md`` - per study and case, how the minimum critical gain and its delay move against nominal.
+* ``summary.md`` - per study and case, how the minimum critical gain and its delay move against nominal;
+* "Beyond the boundary" (the nominal loop, pilot 1): ``delayed_count_map.png`` (unstable-root count over the
+  ``(tau_Y, G_Y)`` plane), ``delayed_simulation.png`` and ``delayed_simulation.csv`` (time responses just
+  below and just above the lowest point of the boundary, with their growth rates beside the rightmost
+  characteristic roots), ``sensitivity_tornado.png`` and ``sensitivities.csv`` (analytic ``p/G dG/dp`` of the
+  minimum critical gain), ``montecarlo_pilots.png`` and ``montecarlo_probability.csv`` (probability of
+  instability over the pilot population), all figures in ``beyond.json``.
 
 A progress bar (tqdm) is written to stderr.
 """
@@ -27,7 +33,7 @@ import numpy as np
 
 from .params import Params, bo105
 
-__all__ = ["ReportOptions", "write_report", "modes_comparison", "check_output_folder"]
+__all__ = ["ReportOptions", "write_report", "modes_comparison", "check_output_folder", "beyond_boundary"]
 
 
 @dataclass(frozen=True)
@@ -46,6 +52,14 @@ class ReportOptions:
         Study names to run (default all).
     pdf : bool
         Also write every figure as PDF (vector, for print).
+    n_count : int
+        Points per axis of the unstable-root-count map (delays 0-0.6 s, gains log-spaced 0.3-10).
+    sim_t_end : float
+        Duration (s) of the two time simulations of the delayed loop.
+    mc_samples : int
+        Pilots drawn in the Monte-Carlo over the pilot population (0: no Monte-Carlo).
+    mc_seed : int
+        Seed of the Monte-Carlo (fixed, so the report is reproducible).
     """
 
     n_freq: int = 2000
@@ -53,11 +67,16 @@ class ReportOptions:
     dpi: int = 150
     studies: tuple[str, ...] | None = None
     pdf: bool = False
+    n_count: int = 400
+    sim_t_end: float = 24.0
+    mc_samples: int = 2000
+    mc_seed: int = 2026
 
     @classmethod
     def quick(cls, studies: Sequence[str] | None = None, pdf: bool = False) -> "ReportOptions":
         """Coarse grids for tests and previews."""
-        return cls(n_freq=300, n_delays=31, dpi=60, studies=tuple(studies) if studies else None, pdf=pdf)
+        return cls(n_freq=300, n_delays=31, dpi=60, studies=tuple(studies) if studies else None, pdf=pdf,
+                   n_count=60, sim_t_end=16.0, mc_samples=200)
 
     @property
     def delays_s(self) -> np.ndarray:
@@ -262,6 +281,298 @@ def _nominal_loop_lines(results) -> list[str]:
     return lines + [""]
 
 
+# --------------------------------------------------------------------------------------------------------
+# Beyond the boundary: root counts, time simulations, sensitivities, Monte-Carlo (nominal loop, pilot 1)
+
+#: The two simulated points, as multiples of the lowest boundary gain at its delay (just below, just above).
+SIM_GAIN_FACTORS: tuple[float, float] = (0.9, 1.1)
+#: Delay (s) of the critical gain in the sensitivity plot: the simulator's 100 ms added + about 40 ms latency.
+GRADIENT_DELAY_S: float = 0.14
+#: Gain range of the root-count map and the Monte-Carlo probability map (-).
+BEYOND_GAINS: tuple[float, float] = (0.3, 10.0)
+#: Rows of the ranked sensitivity table in index.md and bars of the tornado plot.
+SENSITIVITY_ROWS: int = 8
+TORNADO_BARS: int = 12
+
+
+def _nominal_loop(params: Params):
+    """The loop of the nominal study case: pilot 1, the gearings and C_XY of ``params``, residualised pitch."""
+    from .loop import loop
+    from .pilot import pilot
+    from .rotorcraft import Rotorcraft
+
+    return loop(Rotorcraft(params, residualize=True), pilot(1), cxy=params.cxy)
+
+
+def _montecarlo(params: Params, options: ReportOptions, delay_max_s: float):
+    """A small Monte-Carlo over the Table 1 pilot population (vehicle fixed), in this process."""
+    from .montecarlo import parse_spec, run_montecarlo
+
+    coarse = options.n_delays < 100
+    doc = {"seed": int(options.mc_seed), "residualize": True,
+           "analysis": {"delay_max_s": float(delay_max_s), "delay_points": 31 if coarse else 61,
+                        "gain_min": BEYOND_GAINS[0], "gain_max": BEYOND_GAINS[1],
+                        "gain_points": 31 if coarse else 61, "n_freq": 300 if coarse else 500,
+                        "chunk_size": int(options.mc_samples)},
+           "pilot": {"population": "table1", "nominal": 1}}
+    spec = parse_spec(doc, origin="rpcsym report").replace(base=params.to_dict())
+    return run_montecarlo(spec, int(options.mc_samples), workers=1)
+
+
+def beyond_boundary(params: Params | None = None, options: ReportOptions | None = None) -> dict:
+    """The analyses of the nominal loop (pilot 1) beyond its stability boundary.
+
+    Parameters
+    ----------
+    params : Params, optional
+        The parameter set (default the nominal BO105).
+    options : ReportOptions, optional
+        Resolution (default full).
+
+    Returns
+    -------
+    dict
+        ``loop``; ``map`` (:class:`rpcsym.stability.StabilityMap`) and its lowest point ``min_point``
+        ``(gain, delay_s, freq_hz)``; ``count_map`` (:class:`rpcsym.root_count.CountMap`) and
+        ``simulator_count`` (unstable roots at the simulator point); ``cases``: per factor of
+        :data:`SIM_GAIN_FACTORS` a dict with ``factor, gain, delay_s, roots`` (:class:`rpcsym.DelayRoots`),
+        ``sim`` (:class:`rpcsym.SimulationResult`), ``growth_rate`` (1/s) and ``map_count`` (the count map's
+        unstable roots there); ``gradient`` (:class:`rpcsym.Gradient`, ``G_crit`` at
+        :data:`GRADIENT_DELAY_S`); ``montecarlo`` (:class:`rpcsym.montecarlo.MonteCarloResult` or ``None``
+        when ``options.mc_samples == 0``).
+    """
+    from .delay_roots import rightmost_roots
+    from .figures import SIMULATOR_POINT
+    from .gradient import gradient
+    from .root_count import count_map
+    from .simulate import simulate
+    from .stability import stability_map
+
+    options = options or ReportOptions()
+    params = bo105() if params is None else params
+    lp = _nominal_loop(params)
+    smap = stability_map(lp, n=options.n_freq, tau_max_s=0.6)
+    g_min, tau_min, f_min = (float(v) for v in smap.min_gain())
+    delay_max = max(0.6, 1.1 * tau_min) if math.isfinite(tau_min) else 0.6
+    cm = count_map(smap, delays=np.linspace(0.0, delay_max, options.n_count),
+                   gains=np.geomspace(BEYOND_GAINS[0], BEYOND_GAINS[1], options.n_count))
+    dd = cm.decomposition
+    cases = []
+    if math.isfinite(g_min) and math.isfinite(tau_min):
+        for factor in SIM_GAIN_FACTORS:
+            gain = factor * g_min
+            roots = rightmost_roots(lp, gain, tau_min, n=6)
+            sim = simulate(lp, gain, tau_min, t_end=options.sim_t_end)
+            cases.append({"factor": factor, "gain": gain, "delay_s": tau_min, "roots": roots, "sim": sim,
+                          "growth_rate": sim.growth_rate(),
+                          "map_count": int(dd.unstable_count(np.array([tau_min]), np.array([gain]))[0])})
+    sim_count = int(dd.unstable_count(np.array([SIMULATOR_POINT[0]]), np.array([SIMULATOR_POINT[1]]))[0])
+    grad = gradient(lp, delay=GRADIENT_DELAY_S, modes=False)
+    mc = _montecarlo(params, options, delay_max) if options.mc_samples > 0 else None
+    return {"loop": lp, "map": smap, "min_point": (g_min, tau_min, f_min), "count_map": cm,
+            "simulator_count": sim_count, "simulator_gain_crit": float(smap.critical_gain(SIMULATOR_POINT[0]).gain),
+            "cases": cases, "gradient": grad, "montecarlo": mc}
+
+
+def _jsonable(v):
+    if isinstance(v, complex):
+        return {"real": v.real, "imag": v.imag}
+    if isinstance(v, (float, np.floating)):
+        return float(v) if math.isfinite(v) else None
+    if isinstance(v, (np.integer, np.bool_)):
+        return v.item()
+    if isinstance(v, np.ndarray):
+        return [_jsonable(x) for x in v.tolist()]
+    if isinstance(v, dict):
+        return {str(k): _jsonable(x) for k, x in v.items()}
+    if isinstance(v, (list, tuple)):
+        return [_jsonable(x) for x in v]
+    return v
+
+
+def _case_label(c: dict) -> str:
+    side = "below" if c["factor"] < 1 else "above"
+    return f"{c['factor']:g} x G_min, just {side} the boundary"
+
+
+def _sensitivity_rows(grad) -> tuple[str, list[dict]]:
+    """Ranked rows of the lowest point (or of G_crit where the lowest point is not differentiable)."""
+    which = "min" if grad.min_gain["status"] == "ok" else "critical"
+    return which, grad.ranked(which)
+
+
+def _write_beyond(out: Path, b: dict, options: ReportOptions, save) -> list[str]:
+    """Write the files of the "Beyond the boundary" section and return its index.md lines."""
+    from .figures import SIMULATOR_POINT, count_map_figure, montecarlo_figure, simulation_figure, tornado_figure
+
+    g_min, tau_min, f_min = b["min_point"]
+    cm = b["count_map"]
+    cases = b["cases"]
+    grad = b["gradient"]
+    mc = b["montecarlo"]
+    lines = ["## Beyond the boundary (nominal loop, pilot 1)", "",
+             "The stability map says where a root pair of 1 + G_Y exp(-s tau_Y) H_nom(s) = 0 crosses the imaginary "
+             "axis. Here: how many roots are unstable on either side (D-decomposition), what the delayed loop does "
+             "in time just below and just above the lowest point of the boundary, which design parameters move "
+             "that lowest point most, and how the stability map spreads over a population of pilots.", ""]
+
+    # (a) the count map
+    marks = [(c["delay_s"], c["gain"], f"simulated: {_case_label(c)}", "tab:green" if c["factor"] < 1 else "tab:red")
+             for c in cases]
+    save(count_map_figure(cm, b["min_point"], marks), out / "delayed_count_map.png", dpi=options.dpi)
+    cmax = int(cm.counts.max(initial=0))
+    lines += ["### Unstable closed-loop roots over the plane", "",
+              "![unstable-root count](delayed_count_map.png)", "",
+              f"- [Unstable-root count map](delayed_count_map.png) over tau_Y 0-{cm.delays[-1]:.1f} s and G_Y "
+              f"{cm.gains[0]:g}-{cm.gains[-1]:g} ({cm.delays.size} x {cm.gains.size} points): 0 below the boundary, "
+              f"2 more across each branch crossed upward, up to {cmax} on this grid.",
+              f"- lowest point of the boundary: G_min = {g_min:.4g} at tau_Y = {1e3 * tau_min:.0f} ms, "
+              f"{f_min:.3f} Hz (nominal gain G_Y = 1: margin x{g_min:.3g}).",
+              f"- at the simulator point (2.5 x nominal, 0.14 s): {b['simulator_count']} unstable roots "
+              f"(G_crit(0.14 s) = {b['simulator_gain_crit']:.3g}); the simulator showed an incipient PAO there.", ""]
+
+    # (b) time simulations
+    if cases:
+        sims = [{"sim": c["sim"], "label": _case_label(c), "root": c["roots"].rightmost} for c in cases]
+        save(simulation_figure(sims), out / "delayed_simulation.png", dpi=options.dpi)
+        with (out / "delayed_simulation.csv").open("w", newline="") as fh:
+            w = csv.writer(fh)
+            head = ["t_s"]
+            for c in cases:
+                head += [f"a_seat_m_s2_{c['factor']:g}Gmin", f"stick_pct_{c['factor']:g}Gmin"]
+            w.writerow(head)
+            n = min(c["sim"].t.size for c in cases)
+            for k in range(0, n, 4):
+                row = [f"{cases[0]['sim'].t[k]:.6g}"]
+                for c in cases:
+                    sim = c["sim"]
+                    a = sim.seat_acceleration if sim.seat_acceleration is not None else sim.y
+                    row += [f"{a[k]:.6g}", f"{sim.stick[k]:.6g}"]
+                w.writerow(row)
+        lines += ["### The delayed loop in time, just below and just above the lowest point", "",
+                  f"At tau_Y = {1e3 * tau_min:.0f} ms, 1 % stick pulse of 50 ms, {options.sim_t_end:g} s simulated "
+                  "(exact discretisation with first-order hold). The growth rate is fitted to the envelope of the "
+                  "second half of the response; the rightmost root comes from the spectral discretisation of the "
+                  "delay equation (Newton-polished): two independent computations.", "",
+                  "| point | G_Y | tau_Y (ms) | rightmost root (rad/s) | Hz | unstable roots (spectral / map) | "
+                  "simulated growth rate (1/s) |", "|---|---|---|---|---|---|---|"]
+        for c in cases:
+            r = c["roots"].rightmost
+            lines.append(f"| {_case_label(c)} | {c['gain']:.4g} | {1e3 * c['delay_s']:.0f} | {r.real:+.4f} "
+                         f"{'+' if r.imag >= 0 else '-'} {abs(r.imag):.3f}i | {abs(r.imag) / (2 * math.pi):.3f} | "
+                         f"{c['roots'].unstable_count} / {c['map_count']} | {c['growth_rate']:+.4f} |")
+        lines += ["", "![time simulations](delayed_simulation.png)", "",
+                  "[Time simulations](delayed_simulation.png) ([data](delayed_simulation.csv))", ""]
+    else:
+        lines += ["(no finite lowest point of the boundary: no time simulations)", ""]
+
+    # (c) sensitivities
+    which, rows = _sensitivity_rows(grad)
+    with (out / "sensitivities.csv").open("w", newline="") as fh:
+        w = csv.writer(fh)
+        w.writerow(["rank", "parameter", "value", "unit", "p_over_G_dGmin_dp", "dGmin_dp", "dtau_min_dp_s",
+                    f"p_over_G_dGcrit_dp_at_{1e3 * grad.delay_s:.0f}ms", "dGcrit_dp"])
+        nmin, ncrit = grad.normalised("min"), grad.normalised("critical")
+        for k, r in enumerate(rows, 1):
+            nm = r["name"]
+            w.writerow([k, nm, f"{r['value']:.8g}", r["unit"], f"{nmin[nm]:.6g}", f"{grad.d_min_gain[nm]:.6g}",
+                        f"{grad.d_min_delay[nm]:.6g}", f"{ncrit[nm]:.6g}", f"{grad.d_critical_gain[nm]:.6g}"])
+    lines += ["### Which design change buys the most margin", ""]
+    m, c = grad.min_gain, grad.critical
+    status = []
+    status.append(f"- lowest point G_min = {m['gain']:.4g} ({1e3 * m['delay_s']:.0f} ms, {m['freq_hz']:.3f} Hz): "
+                  + ("differentiable" if m["status"] == "ok" else f"**not differentiable** ({m['status']}: "
+                                                                    f"{m['message']})"))
+    status.append(f"- G_crit at tau_Y = {1e3 * grad.delay_s:.0f} ms = {c['gain']:.4g} ({c['freq_hz']:.3f} Hz): "
+                  + ("differentiable" if c["status"] == "ok" else f"**not differentiable** ({c['status']}: "
+                                                                    f"{c['message']})")
+                  + (f"; {c['message']}" if c["status"] == "ok" and c.get("message") else ""))
+    lines += status + [""]
+    if any(math.isfinite(r["normalised"]) for r in rows):
+        save(tornado_figure(grad, top=TORNADO_BARS), out / "sensitivity_tornado.png", dpi=options.dpi)
+        label = "G_min" if which == "min" else f"G_crit({1e3 * grad.delay_s:.0f} ms)"
+        lines += [f"Analytic (no finite differences) normalised sensitivities p/G dG/dp of {label}, frozen trim "
+                  "(the studies' convention; trim-only parameters act through the hover trim): +0.1 means a "
+                  "1 % larger parameter raises the margin by 0.1 %. For a negative parameter (seat_height, g1c) "
+                  "p/G dG/dp is the effect of a larger *magnitude*; the last column gives the direction of the "
+                  "parameter itself that raises the margin.", "",
+                  f"| rank | parameter | value | unit | p/G dG/dp of {label} | dG/dp (per unit) | "
+                  f"p/G dG_crit/dp at {1e3 * grad.delay_s:.0f} ms | to raise the margin |",
+                  "|---|---|---|---|---|---|---|---|"]
+        ncrit = grad.normalised("critical")
+        for k, r in enumerate(rows[:SENSITIVITY_ROWS], 1):
+            nm = r["name"]
+            direction = "increase" if r["derivative"] > 0 else "decrease"
+            lines.append(f"| {k} | {nm} | {r['value']:.6g} | {r['unit']} | {_fmt(r['normalised'], '+.3f')} | "
+                         f"{r['derivative']:+.4g} | {_fmt(ncrit[nm], '+.3f')} | {direction} |")
+        zero = [r["name"] for r in rows if math.isnan(r["normalised"])]
+        dropped = [nm for nm in grad.parameters if nm not in {r["name"] for r in rows}]
+        notes = []
+        if zero:
+            notes.append("at value 0, not normalisable, with 1/G dG/dp per unit instead: " + ", ".join(
+                f"{r['name']} {r['per_unit']:+.4g}" + ("" if r["unit"] in ("-", "") else f" 1/{r['unit']}") for r in rows if math.isnan(r["normalised"])))
+        if dropped:
+            notes.append("zero or no derivative: " + ", ".join(dropped))
+        lines += [""] + ([f"{len(rows)} parameters with a derivative ([all](sensitivities.csv)); "
+                          + "; ".join(notes) + "."] if notes else
+                         [f"{len(rows)} parameters ([all](sensitivities.csv))."])
+        lines += ["", "![sensitivity tornado](sensitivity_tornado.png)", "",
+                  "[Tornado plot](sensitivity_tornado.png) ([data](sensitivities.csv))", ""]
+    else:
+        lines += ["Neither the lowest point nor G_crit is differentiable here: no sensitivity ranking.", ""]
+
+    # (d) Monte-Carlo
+    mc_doc = None
+    if mc is not None:
+        save(montecarlo_figure(mc), out / "montecarlo_pilots.png", dpi=options.dpi)
+        with (out / "montecarlo_probability.csv").open("w", newline="") as fh:
+            w = csv.writer(fh)
+            w.writerow(["delay_s \\ gain"] + [f"{g:.6g}" for g in mc.gains])
+            for d, prow in zip(mc.delays_s, mc.probability):
+                w.writerow([f"{d:.6g}"] + [f"{p:.6g}" for p in prow])
+        summ = mc.summary()
+        j = int(np.argmin(np.abs(mc.delays_s - SIMULATOR_POINT[0])))
+        p_sim = float(mc.probability_at(SIMULATOR_POINT[1])[j])
+        p1 = summ["p_unstable_any_delay_at_gain_1"]
+        nv = max(mc.valid, 1)
+        q = summ["min_gain_quantiles"]
+        lines += ["### Monte-Carlo over the pilot population", "",
+                  f"{mc.samples} pilots (seed {mc.seed}), each of mu_p, t_z, t_p, xi, w_n lognormal with the mean "
+                  "and sample standard deviation of the three pilots of Table 1, nominal vehicle; "
+                  f"{mc.valid} valid, {mc.rejected} rejected, {mc.open_loop_unstable} with an unstable open loop. "
+                  "Three pilots give a rough spread: read the numbers as an illustration.", "",
+                  f"- P(unstable at the nominal gain G_Y = 1 for some delay) = {_fmt(p1, '.3f')} "
+                  f"(+- {_fmt(math.sqrt(p1 * (1 - p1) / nv) if p1 is not None else None, '.3f')})",
+                  f"- P(unstable at the simulator point, 2.5 x nominal at {1e3 * mc.delays_s[j]:.0f} ms) = "
+                  f"{p_sim:.3f} (+- {math.sqrt(p_sim * (1 - p_sim) / nv):.3f})",
+                  f"- minimum critical gain: 5 % / 50 % / 95 % quantiles {_fmt(q.get('5%'), '.3g')} / "
+                  f"{_fmt(q.get('50%'), '.3g')} / {_fmt(q.get('95%'), '.3g')} (nominal pilot 1: "
+                  f"{mc.nominal_min_gain:.3g})", "",
+                  "![Monte-Carlo](montecarlo_pilots.png)", "",
+                  "[Probability of instability](montecarlo_pilots.png) ([data](montecarlo_probability.csv))", ""]
+        mc_doc = {"samples": mc.samples, "seed": mc.seed, "p_unstable_at_simulator_point": p_sim,
+                  "simulator_point_delay_s": float(mc.delays_s[j]), "summary": summ}
+    else:
+        lines += ["(Monte-Carlo not run: mc_samples = 0)", ""]
+
+    doc = {"loop": repr(b["loop"]),
+           "min_point": {"gain": g_min, "delay_s": tau_min, "freq_hz": f_min},
+           "count_map": {"delays_s": [float(cm.delays[0]), float(cm.delays[-1]), int(cm.delays.size)],
+                         "gains": [float(cm.gains[0]), float(cm.gains[-1]), int(cm.gains.size)],
+                         "max_count": cmax, "simulator_point_count": b["simulator_count"],
+                         "simulator_point_gain_crit": b["simulator_gain_crit"]},
+           "simulations": [{"factor": c["factor"], "gain": c["gain"], "delay_s": c["delay_s"],
+                            "growth_rate": c["growth_rate"], "rightmost_root": c["roots"].rightmost,
+                            "roots": c["roots"].to_dict(), "unstable_count": c["roots"].unstable_count,
+                            "map_count": c["map_count"], "t_end_s": float(c["sim"].t[-1]),
+                            "step_s": c["sim"].step} for c in cases],
+           "sensitivities": {"ranked_by": which, "ranked": rows, "gradient": grad.to_dict()},
+           "montecarlo": mc_doc}
+    (out / "beyond.json").write_text(json.dumps(_jsonable(doc), indent=1, allow_nan=False) + "\n", encoding="utf-8")
+    lines += ["All figures of this section: [beyond.json](beyond.json).", ""]
+    return lines
+
+
 def write_report(out: str | Path = "report", params: Params | None = None, options: ReportOptions | None = None,
                  progress: bool = True) -> Path:
     """Write the complete analysis to a folder and return the path of its ``index.md``.
@@ -308,7 +619,7 @@ def write_report(out: str | Path = "report", params: Params | None = None, optio
                                 "Per study, the minimum of the stability boundary (critical gain G_Y and its "
                                 "delay tau_Y) and how it moves against the study's nominal case: a larger "
                                 "minimum gain means more stable.", ""]
-    total = 3 + len(study_list) + 1
+    total = 3 + len(study_list) + 2
     all_results = []
     with _progress(total, not progress) as bar:
         # modes
@@ -370,11 +681,16 @@ def write_report(out: str | Path = "report", params: Params | None = None, optio
         summary_lines[4:4] = ["![overview](summary.png)", ""]
         (out / "summary.md").write_text("\n".join(summary_lines) + "\n", encoding="utf-8")
         index += ["", "[Sensitivity summary (all studies)](summary.md): ![overview](summary.png)", ""]
+        bar.update()
+
+        bar.set_postfix_str("beyond the boundary")
+        index += _write_beyond(out, beyond_boundary(params, options), options, save)
         index += ["## Figures", ""] + [f"### {s.section} {s.title}\n\n![{s.name}](study_{s.name}.png)\n"
                                        for s in study_list]
         elapsed = time.perf_counter() - t_start
         index += ["", f"Generated by rpcsym in {elapsed:.0f} s "
-                      f"({options.n_freq} frequency points per map, {options.n_delays} delays)."]
+                      f"({options.n_freq} frequency points per map, {options.n_delays} delays, "
+                      f"{options.n_count} x {options.n_count} count map, {options.mc_samples} Monte-Carlo pilots)."]
         (out / "index.md").write_text("\n".join(index) + "\n", encoding="utf-8")
         bar.update()
     return out / "index.md"
