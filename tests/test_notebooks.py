@@ -16,7 +16,10 @@ NOTEBOOKS = sorted((Path(__file__).resolve().parents[1] / "notebooks").glob("*.i
 
 
 def test_notebooks_exist():
-    assert len(NOTEBOOKS) >= 3
+    assert len(NOTEBOOKS) >= 4
+    stems = {p.stem for p in NOTEBOOKS}
+    assert {"01_model_and_modes", "02_pilot_loop_and_maps", "03_sensitivity_studies",
+            "04_delayed_loop_and_sensitivities"} <= stems, sorted(stems)
 
 
 @pytest.mark.parametrize("path", NOTEBOOKS, ids=lambda p: p.stem)

@@ -1,4 +1,4 @@
-"""``rpcsym report``: the complete BO105 analysis (modes, trim, every study) written to a folder."""
+"""``rpcsym report``: the complete BO105 analysis (modes, trim, every study, beyond the boundary) written to a folder."""
 from __future__ import annotations
 
 import argparse
@@ -6,7 +6,8 @@ import argparse
 from rpcsym.cli.common import add_params_arguments, params_from_args
 
 NAME = "report"
-HELP = "write the full analysis (modes vs Tables 2/3, trim, all studies, index.md) to a folder"
+HELP = ("write the full analysis (modes vs Tables 2/3, trim, all studies, root counts, simulations, sensitivities, "
+        "pilot Monte-Carlo, index.md) to a folder")
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
