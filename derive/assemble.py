@@ -59,7 +59,7 @@ def per_blade_equations(variant: str, terms: str = "displacement"):
         pitch = residualised_pitch(lin["theta"], terms)
     else:
         raise ValueError(f"variant must be one of {VARIANTS}")
-    return {k: lin[k].subs(dtheta, pitch) for k in ("b", "z", "ax", "ay")}, pitch
+    return {k: lin[k].xreplace({dtheta: pitch}) for k in ("b", "z", "ax", "ay")}, pitch
 
 
 def _row_coefficients(expr):
@@ -82,11 +82,11 @@ def build(variant: str, terms: str = "displacement", verbose: bool = False) -> M
     projected = []
     c, s = sp.cos(psi), sp.sin(psi)
     for blade_dof in ("b", "z"):
-        e = eqs[blade_dof].subs(subs)
+        e = eqs[blade_dof].xreplace(subs)
         projected.append(N_b * average_over_azimuth(e * c))
         projected.append(N_b * average_over_azimuth(e * s))
     for body_dof in ("ax", "ay"):
-        projected.append(N_b * average_over_azimuth(eqs[body_dof].subs(subs)))
+        projected.append(N_b * average_over_azimuth(eqs[body_dof].xreplace(subs)))
     # anti-torque: the tail rotor holds the airframe in yaw with a moment fixed in the airframe that
     # balances the steady rotor torque Q (Q < 0: drag opposes the rotation). Its virtual work for the
     # roll/pitch Euler angles is Q alpha_y in the roll row (and nothing in the pitch row); it cancels the

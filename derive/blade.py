@@ -34,12 +34,15 @@ def to_plain(expr):
     for name, f in _FUNCS.items():
         s0, s1, s2 = STATE_SYMBOLS[name]
         reps[f.diff(t, 2)] = s2
-    expr = expr.subs(reps)
+    expr = expr.xreplace(reps)
     reps = {f.diff(t): STATE_SYMBOLS[n][1] for n, f in _FUNCS.items()}
-    expr = expr.subs(reps)
+    expr = expr.xreplace(reps)
     reps = {f: STATE_SYMBOLS[n][0] for n, f in _FUNCS.items()}
-    expr = expr.subs(reps)
-    return expr.subs(Omega * t, psi)
+    expr = expr.xreplace(reps)
+    expr = expr.xreplace({sp.cos(Omega * t): sp.cos(psi), sp.sin(Omega * t): sp.sin(psi)})
+    if t in expr.free_symbols:
+        raise AssertionError("time left in a linearised load after the azimuth substitution")
+    return expr
 
 
 def integrate_radially(expr, lower, upper):

@@ -44,7 +44,7 @@ def cyclic_substitution(blade: str, cyc: str, sin: str, angle=psi):
 
 def average_over_azimuth(expr):
     """Exact average over psi of a trigonometric polynomial of degree <= 3 in psi."""
-    return sum(expr.subs(psi, v) for v in _SAMPLES) / len(_SAMPLES)
+    return sum(expr.xreplace({psi: v}) for v in _SAMPLES) / len(_SAMPLES)
 
 
 def coleman_matrix(psi_value, n_blades: int, lib=np):

@@ -49,7 +49,7 @@ def driving_moment(q_theta, terms: str = "displacement"):
     rest = q_theta - q_tt * dtheta
     if terms == "displacement":
         drop = {STATE_SYMBOLS[n][k]: 0 for n in STATE_SYMBOLS for k in (1, 2)}
-        rest = rest.subs(drop)
+        rest = rest.xreplace(drop)
     return rest, q_tt
 
 
