@@ -106,17 +106,26 @@ def run(full: bool = True) -> list[dict]:
     # --- 10^5 points, scaling, workers ------------------------------------------------------------------------
     big = design_points(100_000, seed=1)
     t_per_case = t_loop / n
+    t_start = best_of(lambda: critical_gains(big[:2], 1, DELAYS, workers=2, chunk_size=1), 2)
+    rows.append(dict(name="overhead: start 2 worker processes (2 points)", seconds=t_start,
+                     note="included in every multi-chunk figure below"))
     times = {}
     for m in (1_000, 10_000, 100_000):
+        load = os.getloadavg()[0]
         times[m] = timed(lambda: critical_gains(big[:m], 1, DELAYS, workers=2, chunk_size=5000))
         rows.append(dict(name=f"scaling: {m} points -> G_crit at 3 delays, 2 workers", seconds=times[m],
                          peer="per-case loop (scaled)", peer_seconds=t_per_case * m,
                          goal="< 30 s" if m == 100_000 else "",
-                         note=f"{1e6 * times[m] / m:.0f} us/point"))
-    t1 = timed(lambda: critical_gains(big, 1, DELAYS, workers=1, chunk_size=5000))
-    rows.append(dict(name="10^5 points -> G_crit at 3 delays, 2 workers", seconds=times[100_000],
-                     peer="same on 1 worker", peer_seconds=t1,
-                     note=f"speed-up 1 -> 2 workers: {t1 / times[100_000]:.2f}x"))
+                         note=f"{1e6 * times[m] / m:.0f} us/point; load average {load:.2f}"))
+    # speed-up 1 -> 2 workers on 5*10^4 points, best of 2 each, interleaved (the machine may be shared)
+    half = big[:50_000]
+    t1 = t2 = np.inf
+    for _ in range(2):
+        t1 = min(t1, timed(lambda: critical_gains(half, 1, DELAYS, workers=1, chunk_size=5000)))
+        t2 = min(t2, timed(lambda: critical_gains(half, 1, DELAYS, workers=2, chunk_size=5000)))
+    rows.append(dict(name="5*10^4 points -> G_crit at 3 delays, 2 workers (best of 2)", seconds=t2,
+                     peer="same on 1 worker (best of 2)", peer_seconds=t1,
+                     note=f"speed-up 1 -> 2 workers: {t1 / t2:.2f}x; load average {os.getloadavg()[0]:.2f}"))
     return rows
 
 

@@ -58,6 +58,8 @@ _TWO_PI = 2.0 * np.pi
 _CLUSTER_THETA = np.linspace(-1.4, 1.4, 9)
 #: Frequencies x cases evaluated per block (bounds the working memory).
 _BLOCK = 32_768
+#: Cases x frequencies per block of :func:`critical_gains` inside a chunk.
+_SUB_ELEMENTS = 250_000
 #: Largest row norm of V^-1 (unit-norm eigenvectors) accepted for the modal form.
 _MAX_VINV = 1e8
 
@@ -944,7 +946,18 @@ class BatchMap:
 
 def _critical_chunk(P: np.ndarray, Q: np.ndarray, cxy, delays: np.ndarray, residualize: bool, f_min_hz: float,
                     f_max_hz: float, n: int, check: bool = True) -> BatchCritical:
-    """:func:`critical_gains` of one chunk, in this process."""
+    """:func:`critical_gains` of one chunk, in this process, in blocks of cases whose (cases x frequencies) arrays
+    stay below a few MB (reused by the allocator instead of fresh pages from the kernel for every operation)."""
+    step = max(1, _SUB_ELEMENTS // (int(n) + 100))
+    if P.shape[0] <= step:
+        return _critical_block(P, Q, cxy, delays, residualize, f_min_hz, f_max_hz, n, check)
+    parts = [_critical_block(P[a:a + step], Q[a:a + step], None if cxy is None else cxy[a:a + step], delays,
+                             residualize, f_min_hz, f_max_hz, n, check) for a in range(0, P.shape[0], step)]
+    return BatchCritical.concatenate(parts)
+
+
+def _critical_block(P: np.ndarray, Q: np.ndarray, cxy, delays: np.ndarray, residualize: bool, f_min_hz: float,
+                    f_max_hz: float, n: int, check: bool = True) -> BatchCritical:
     L = BatchLoop(P, Q, cxy=cxy, residualize=residualize, check=check)
     smap = BatchMap(L, f_min_hz, f_max_hz, n)
     gain, freq, branch = smap.critical_gain(delays)
@@ -953,7 +966,12 @@ def _critical_chunk(P: np.ndarray, Q: np.ndarray, cxy, delays: np.ndarray, resid
     for k in np.flatnonzero(fallback):
         from .stability import stability_map
 
-        single = stability_map(L.case(int(k)), f_min_hz=f_min_hz, f_max_hz=f_max_hz)
+        try:
+            single = stability_map(L.case(int(k)), f_min_hz=f_min_hz, f_max_hz=f_max_hz)
+        except ValueError:  # H_nom zero on the grid (e.g. both gearings zero): no loop, no boundary
+            gain[k], freq[k], branch[k] = np.inf, np.nan, np.nan
+            g0[k], d0[k], f0[k] = np.inf, np.nan, np.nan
+            continue
         cg = single.critical_gain(delays)
         gain[k], freq[k], branch[k] = cg.gain, cg.freq_hz, cg.branch
         g0[k], d0[k], f0[k] = single.min_gain()

@@ -484,8 +484,13 @@ class MonteCarloResult:
         return unstable.mean(axis=0) if self.valid else np.full(self.delays_s.size, np.nan)
 
     def summary(self) -> dict[str, Any]:
-        """JSON-able summary: counts, ``P(unstable)`` at ``G_Y = 1`` with its standard error, quantiles of the
-        minimum critical gain, the nominal case."""
+        """JSON-able summary.
+
+        Keys: the counts; ``p_unstable_at_gain_1`` (per delay of the grid: ``P(G_crit(tau_Y) <= 1)`` and its binomial
+        standard error); ``p_unstable_any_delay_at_gain_1`` (``P(min_tau G_crit <= 1)``: the nominal loop is unstable
+        for some delay ``tau_Y >= 0``, not only those of the grid); ``min_gain_quantiles``; the nominal case;
+        timing and chunk counts. Open-loop unstable samples count as unstable everywhere.
+        """
         n = max(self.valid, 1)
         p1 = self.probability_at(1.0)
         q = [0.01, 0.05, 0.25, 0.5, 0.75, 0.95, 0.99]
