@@ -491,11 +491,14 @@ def _write_beyond(out: Path, b: dict, options: ReportOptions, save) -> list[str]
     if any(math.isfinite(r["normalised"]) for r in rows):
         save(tornado_figure(grad, top=TORNADO_BARS), out / "sensitivity_tornado.png", dpi=options.dpi)
         label = "G_min" if which == "min" else f"G_crit({1e3 * grad.delay_s:.0f} ms)"
+        negative = [r["name"] for r in rows[:SENSITIVITY_ROWS] if r["value"] < 0]
+        neg_note = (f" For a negative parameter ({', '.join(negative)}) p/G dG/dp is the effect of a larger "
+                    "*magnitude*." if negative else "")
         lines += [f"Analytic (no finite differences) normalised sensitivities p/G dG/dp of {label}, frozen trim "
                   "(the studies' convention; trim-only parameters act through the hover trim): +0.1 means a "
-                  "1 % larger parameter raises the margin by 0.1 %. For a negative parameter (seat_height, g1c) "
-                  "p/G dG/dp is the effect of a larger *magnitude*; the last column gives the direction of the "
-                  "parameter itself that raises the margin.", "",
+                  f"1 % larger parameter raises the margin by 0.1 %.{neg_note} The last column gives the direction "
+                  "of the parameter itself that raises the margin. The derivatives are local: a larger change can "
+                  "let another peak of |H_nom| set the lowest point.", "",
                   f"| rank | parameter | value | unit | p/G dG/dp of {label} | dG/dp (per unit) | "
                   f"p/G dG_crit/dp at {1e3 * grad.delay_s:.0f} ms | to raise the margin |",
                   "|---|---|---|---|---|---|---|---|"]
@@ -538,7 +541,7 @@ def _write_beyond(out: Path, b: dict, options: ReportOptions, save) -> list[str]
         q = summ["min_gain_quantiles"]
         lines += ["### Monte-Carlo over the pilot population", "",
                   f"{mc.samples} pilots (seed {mc.seed}), each of mu_p, t_z, t_p, xi, w_n lognormal with the mean "
-                  "and sample standard deviation of the three pilots of Table 1, nominal vehicle; "
+                  "and sample standard deviation of the three pilots of Table 1, the vehicle of this report; "
                   f"{mc.valid} valid, {mc.rejected} rejected, {mc.open_loop_unstable} with an unstable open loop. "
                   "Three pilots give a rough spread: read the numbers as an illustration.", "",
                   f"- P(unstable at the nominal gain G_Y = 1 for some delay) = {_fmt(p1, '.3f')} "
