@@ -734,7 +734,7 @@ class BatchMap:
     #: of the brackets of its case.
     PRUNE = 2.0
 
-    def __init__(self, loop: BatchLoop, f_min_hz: float = 0.1, f_max_hz: float = 20.0, n: int = 600):
+    def __init__(self, loop: BatchLoop, f_min_hz: float = 0.1, f_max_hz: float = 20.0, n: int = 300):
         if not (math.isfinite(f_min_hz) and f_min_hz > 0):
             raise ValueError(f"f_min_hz: value {f_min_hz!r} outside the allowed range (0, inf) (Hz)")
         if not (math.isfinite(f_max_hz) and f_max_hz > f_min_hz):
@@ -1019,7 +1019,7 @@ def parallel_map(fn: Callable[[Any], Any], tasks: Sequence[Any], workers: int | 
 
 
 def critical_gains(params, pilots=1, delay_s=(0.1, 0.2, 0.3), *, cxy=None, residualize: bool = True,
-                   f_min_hz: float = 0.1, f_max_hz: float = 20.0, n: int = 600, chunk_size: int = 2000,
+                   f_min_hz: float = 0.1, f_max_hz: float = 20.0, n: int = 300, chunk_size: int = 2000,
                    workers: int = 1) -> BatchCritical:
     """Critical gains at given delays and the lowest point of the stability map, for many cases.
 
@@ -1035,8 +1035,9 @@ def critical_gains(params, pilots=1, delay_s=(0.1, 0.2, 0.3), *, cxy=None, resid
     f_min_hz, f_max_hz : float
         Frequency range of the maps (Hz).
     n : int
-        Log-spaced grid points per map (plus 9 per oscillatory pole); the crossings are solved to machine
-        precision on the continuous branch function, so ``n`` only needs to resolve the branches.
+        Log-spaced grid points per map (plus 9 per oscillatory pole and zero); the crossings are solved to machine
+        precision on the continuous branch function, so ``n`` only needs to resolve the branches (200 and 2000
+        points give the same gains to 1e-12 on perturbed BO105s).
     chunk_size : int
         Cases per chunk (memory ~ ``chunk_size * (n + 45) * 16`` bytes per array).
     workers : int

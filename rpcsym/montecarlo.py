@@ -18,7 +18,7 @@ relative to the spec, default the nominal BO105). Tables:
 ``[analysis]``
     ``delays_s`` (list, s) or ``delay_max_s`` + ``delay_points`` (default 0.5 s, 26); ``gain_min``, ``gain_max``,
     ``gain_points`` (log grid of G_Y for the probability, default 0.1, 100, 61); ``f_min_hz``, ``f_max_hz``,
-    ``n_freq`` (grid of each map, default 0.1, 20, 500); ``chunk_size`` (samples per chunk, default 2000).
+    ``n_freq`` (grid of each map, default 0.1, 20, 300); ``chunk_size`` (samples per chunk, default 2000).
 ``[pilot]``
     ``population``: ``"table1"`` (each of ``mu_p, t_z, t_p, xi, w_n`` independently lognormal with the mean and
     sample standard deviation of the three pilots of Table 1), ``"pilots"`` (one of the three identified pilots,
@@ -75,7 +75,7 @@ DISTRIBUTIONS: dict[str, tuple[tuple[str, ...], tuple[str, ...]]] = {
 TRIM_ONLY = ("ct_sigma", "solidity", "precone", "drag_delta0", "drag_delta2")
 _TOP_KEYS = {"seed", "residualize", "params", "analysis", "pilot", "parameters", "description"}
 _ANALYSIS_DEFAULTS: dict[str, Any] = {"delay_max_s": 0.5, "delay_points": 26, "gain_min": 0.1, "gain_max": 100.0,
-                                      "gain_points": 61, "f_min_hz": 0.1, "f_max_hz": 20.0, "n_freq": 500,
+                                      "gain_points": 61, "f_min_hz": 0.1, "f_max_hz": 20.0, "n_freq": 300,
                                       "chunk_size": 2000}
 MANIFEST = "manifest.json"
 
@@ -232,7 +232,7 @@ class MonteCarloSpec:
     gains: tuple = ()
     f_min_hz: float = 0.1
     f_max_hz: float = 20.0
-    n_freq: int = 500
+    n_freq: int = 300
     chunk_size: int = 2000
     origin: str = "spec"
 
