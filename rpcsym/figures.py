@@ -284,7 +284,7 @@ def count_map_figure(cmap, min_point=None, marks: Sequence[tuple[float, float, s
     """
     plt = _pyplot()
     if fig is None:
-        fig = plt.figure(figsize=(9.0, 7.2))
+        fig = plt.figure(figsize=(9.0, 6.8))
     else:
         fig.clear()
     ax = fig.add_subplot(1, 1, 1)
@@ -302,7 +302,7 @@ def count_map_figure(cmap, min_point=None, marks: Sequence[tuple[float, float, s
     ax.set_title("Unstable closed-loop roots of 1 + G_Y exp(-s tau_Y) H_nom(s), pilot 1 (hover, SLS)\n"
                  "arrows: side where a root pair has entered the right half-plane", fontsize=10)
     ax.legend(loc="upper center", bbox_to_anchor=(0.5, -0.11), ncol=2, fontsize=8, frameon=False)
-    fig.subplots_adjust(left=0.09, right=0.98, top=0.91, bottom=0.27)
+    fig.subplots_adjust(left=0.09, right=0.98, top=0.91, bottom=0.24)
     return fig
 
 
