@@ -13,7 +13,9 @@ def tornado(result, ax=None, top: int = 15):
 
     The parameters are those of :meth:`rpcsym.gradient.Gradient.ranked` (lowest point of the map, or ``G_crit``
     where the lowest point is not differentiable), largest on top; parameters whose value is 0 cannot be
-    normalised and are left out. A positive bar means that increasing the parameter raises the gain margin.
+    normalised and are left out. A bar is the % change of G per % change of the parameter: a positive bar
+    means that growing the parameter's magnitude raises the margin (for a negative parameter such as
+    seat_height, a +1 % change makes it more negative).
 
     Raises
     ------
@@ -61,7 +63,7 @@ def tornado(result, ax=None, top: int = 15):
     ax.set_yticklabels(names)
     ax.set_xlabel("normalised sensitivity p/G dG/dp (-)")
     ax.set_ylabel("parameter")
-    ax.set_title("Which design change buys the most margin?\n(bar > 0: a larger value raises the gain margin G)",
+    ax.set_title("Which design change buys the most margin?\n(% change of G per % change of p; bar > 0: a larger |p| raises G)",
                  fontsize="medium")
     ax.grid(True, axis="x", alpha=0.3)
     ax.legend(loc="best", fontsize="small")
