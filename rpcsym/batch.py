@@ -759,7 +759,8 @@ class BatchMap:
         step = np.nan_to_num(step)
         self.omega, self.response = w, H
         self.phase = np.angle(H[:, :1]) + np.concatenate([np.zeros((w.shape[0], 1)), np.cumsum(step, axis=1)], axis=1)
-        self.gain = 1.0 / np.abs(H)
+        with np.errstate(divide="ignore"):
+            self.gain = 1.0 / np.abs(H)
         self.f_min_hz, self.f_max_hz, self.n = float(f_min_hz), float(f_max_hz), int(n)
         self._slopes = None
         self._cw = None
@@ -1041,7 +1042,8 @@ def critical_gains(params, pilots=1, delay_s=(0.1, 0.2, 0.3), *, cxy=None, resid
     chunk_size : int
         Cases per chunk (memory ~ ``chunk_size * (n + 45) * 16`` bytes per array).
     workers : int
-        Local processes (1: this process).
+        Local processes (1: this process). They are *spawned*: in a script, call this under
+        ``if __name__ == "__main__":``.
 
     Returns
     -------

@@ -193,3 +193,23 @@ def test_batch_map_grid_resolves_poles():
     assert not smap.unresolved.any()
     step = np.abs(np.diff(smap.phase, axis=1))
     assert step.max() < 0.5 * np.pi
+
+
+def test_fallback_path_matches(monkeypatch):
+    """Cases the fast path does not vouch for are recomputed one by one: force it for every case."""
+    import rpcsym.batch as batch
+
+    P, Q = random_cases(3, seed=13)
+    fast = critical_gains(P, Q, DELAYS)
+    monkeypatch.setattr(batch, "_MAX_VINV", 0.0)
+    slow = critical_gains(P, Q, DELAYS)
+    assert slow.fallback.all() and not fast.fallback.any()
+    np.testing.assert_allclose(slow.gain, fast.gain, rtol=1e-6)
+    np.testing.assert_allclose(slow.min_gain, fast.min_gain, rtol=1e-9)
+
+
+def test_no_loop_has_no_boundary():
+    """Both gearings zero: H_nom = 0, the loop never closes (G_crit = inf at every delay)."""
+    res = critical_gains({"g1c": [0.0, -0.05], "cxy": [0.0, 0.0]}, 1, [0.1, 0.3])
+    assert np.all(np.isinf(res.gain[0])) and np.isinf(res.min_gain[0])
+    assert np.all(np.isfinite(res.gain[1]))
