@@ -135,7 +135,8 @@ def main() -> None:
     for r in run(full):
         line = f"{r['name']:62s} {r['seconds']:9.3f} s"
         if r.get("peer_seconds"):
-            line += f"   {r['peer']}: {r['peer_seconds']:9.3f} s   ratio peer/ours {r['peer_seconds'] / r['seconds']:8.1f}"
+            ratio = r["peer_seconds"] / r["seconds"]
+            line += f"   {r['peer']}: {r['peer_seconds']:9.3f} s   ratio peer/ours {ratio:8.1f}"
         if r.get("goal"):
             line += f"   (goal {r['goal']})"
         if r.get("note"):

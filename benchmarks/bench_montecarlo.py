@@ -76,7 +76,8 @@ def main() -> None:
     for r in run():
         line = f"{r['name']:62s} {r['seconds']:9.3f} s"
         if r.get("peer_seconds"):
-            line += f"   {r['peer']}: {r['peer_seconds']:9.3f} s   ratio peer/ours {r['peer_seconds'] / r['seconds']:8.2f}"
+            ratio = r["peer_seconds"] / r["seconds"]
+            line += f"   {r['peer']}: {r['peer_seconds']:9.3f} s   ratio peer/ours {ratio:8.2f}"
         if r.get("note"):
             line += f"   {r['note']}"
         print(line)

@@ -403,7 +403,6 @@ def batch_modes(params, residualize: bool = True, min_score: float = 0.05) -> Ba
     lam, V = np.linalg.eig(A)
     nc, m = lam.shape
     omega = P[:, _COL["omega"]]
-    scale = np.abs(lam).max(axis=1, keepdims=True)
     zero = np.abs(lam) <= 1e-5 * omega[:, None]
     if reduced:
         full = np.concatenate([lam, np.zeros((nc, 2), dtype=complex)], axis=1)
@@ -483,7 +482,6 @@ def batch_modes(params, residualize: bool = True, min_score: float = 0.05) -> Ba
         damp = np.where(is_osc, -lam.real / np.abs(lam), np.inf)
     j = np.argmin(damp, axis=1)
     least = np.where(np.isfinite(damp[np.arange(nc), j]), lam[np.arange(nc), j], complex(np.nan, np.nan))
-    del scale
     return BatchModes(full, named, least)
 
 

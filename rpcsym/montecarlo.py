@@ -499,7 +499,8 @@ class MonteCarloResult:
         return {"samples": self.samples, "valid": self.valid, "rejected": self.rejected,
                 "open_loop_unstable": self.open_loop_unstable, "fallback": self.fallback, "seed": self.seed,
                 "p_unstable_any_delay_at_gain_1": float(np.mean((mg <= 1.0) | self._olu)) if mg.size else None,
-                "p_unstable_at_gain_1": [{"delay_s": float(d), "p": float(p), "stderr": float(math.sqrt(p * (1 - p) / n))}
+                "p_unstable_at_gain_1": [{"delay_s": float(d), "p": float(p),
+                                          "stderr": float(math.sqrt(p * (1 - p) / n))}
                                          for d, p in zip(self.delays_s, p1)],
                 "min_gain_quantiles": quant,
                 "nominal": {"min_gain": self.nominal_min_gain,
@@ -526,7 +527,7 @@ class MonteCarloResult:
         levels = np.linspace(0, 1, 11)
         cs = ax.contourf(T, G, self.probability, levels=levels, cmap="magma_r")
         fig.colorbar(cs, ax=ax, label="P(unstable) (-)")
-        lines = ax.contour(T, G, self.probability, levels=[0.01, 0.1, 0.5, 0.9], colors="0.25", linewidths=0.8)
+        lines = ax.contour(T, G, self.probability, levels=[0.001, 0.01, 0.1, 0.5, 0.9], colors="0.25", linewidths=0.8)
         ax.clabel(lines, fmt="%.2g", fontsize="small")
         fin = np.isfinite(self.nominal_gain)
         ax.plot(1e3 * self.delays_s[fin], self.nominal_gain[fin], color="C0", linewidth=2.8,

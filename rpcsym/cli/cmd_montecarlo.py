@@ -60,7 +60,8 @@ def run(args: argparse.Namespace) -> int:
     if args.resume and args.out is None:
         raise ValueError("--resume needs --out DIR (the directory of the interrupted run)")
     if not (math.isfinite(args.scheduler_timeout) and args.scheduler_timeout > 0):
-        raise ValueError(f"--scheduler-timeout: value {args.scheduler_timeout!r} outside the allowed range (0, inf) (s)")
+        raise ValueError(f"--scheduler-timeout: value {args.scheduler_timeout!r} outside the allowed range "
+                         f"(0, inf) (s)")
     spec = load_spec(args.spec)
     res = run_montecarlo(spec, args.samples, out=args.out, seed=args.seed, chunk_size=args.chunk_size,
                          workers=args.workers, scheduler=args.scheduler, scheduler_timeout=args.scheduler_timeout,
