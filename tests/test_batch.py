@@ -213,3 +213,14 @@ def test_no_loop_has_no_boundary():
     res = critical_gains({"g1c": [0.0, -0.05], "cxy": [0.0, 0.0]}, 1, [0.1, 0.3])
     assert np.all(np.isinf(res.gain[0])) and np.isinf(res.min_gain[0])
     assert np.all(np.isfinite(res.gain[1]))
+
+
+def test_open_loop_unstable_flag():
+    """Air-resonance-unstable vehicles (no lag damping, strong pitch-flap and pitch-lag couplings) are flagged,
+    as by Loop.unstable_poles (Schur form of the 15-state loop)."""
+    P = parameter_array({"lag_structural_damping": [0.0, 0.0, 0.015], "k_pzeta": [0.274, 0.0, 0.0],
+                         "k_pbeta": [0.905, 0.0, 0.0], "nu_zeta": [0.4267, 0.7, 0.7],
+                         "lock_number": [7.16, 5.0, 5.0]})
+    L = BatchLoop(P, 1)
+    ref = [bool(single_loop(P, pilot_array(1, 3), i).unstable_poles().size) for i in range(3)]
+    assert L.open_loop_unstable.tolist() == ref and ref[0] and not ref[2]

@@ -275,3 +275,40 @@ def test_example_spec_loads():
     assert sp.population == "table1" and len(sp.delays_s) == 26
     P, Q, vals = draw(sp, 0, 500)
     assert vals.shape == (500, len(sp.distributions))
+
+
+def test_open_loop_unstable_samples_count_as_unstable(tmp_path):
+    sp = load_spec(write(tmp_path, """
+        [analysis]
+        delays_s = [0.1, 0.3]
+        chunk_size = 8
+        [parameters.lag_structural_damping]
+        distribution = "fixed"
+        value = 0.0
+        [parameters.k_pbeta]
+        distribution = "fixed"
+        value = 0.905
+        [parameters.k_pzeta]
+        distribution = "uniform"
+        low = 0.27
+        high = 0.28
+        [parameters.nu_zeta]
+        distribution = "fixed"
+        value = 0.4267
+        [parameters.lock_number]
+        distribution = "fixed"
+        value = 7.16
+        """))
+    res = run_montecarlo(sp, 16, workers=1)
+    assert res.open_loop_unstable == 16
+    assert np.all(res.probability == 1.0) and np.all(res.probability_at(1e-6) == 1.0)
+    assert res.summary()["p_unstable_any_delay_at_gain_1"] == 1.0
+
+
+def test_spec_params_file_is_the_nominal(tmp_path):
+    (tmp_path / "vehicle.toml").write_text("[parameters]\nnu_zeta = 0.65\n", encoding="utf-8")
+    sp = load_spec(write(tmp_path, 'params = "vehicle.toml"\n[parameters.nu_zeta]\ndistribution = "normal"\n'
+                                   'std = 0.0\n'))
+    assert sp.base["nu_zeta"] == 0.65
+    P = draw(sp, 0, 4)[0]
+    assert np.all(P[:, NAMES.index("nu_zeta")] == 0.65)
