@@ -36,8 +36,9 @@ parameter's physical range are *rejected* (counted, excluded from the statistics
 Reproducibility: chunk ``i`` draws from ``numpy.random.SeedSequence(seed, spawn_key=(i,))``, so the results depend
 on the spec, the seed, the number of samples and ``chunk_size`` only (not on the workers or the scheduler).
 
-Runs: in this process, on local processes (``workers``) or on a dask cluster (``client`` /
-``scheduler``). With ``out``, every chunk is written to ``out/chunk_NNNNN.npz`` when it finishes, after a
+Runs: in this process, on local processes (``workers``, spawned: call :func:`run_montecarlo` under
+``if __name__ == "__main__":`` in a script) or on a dask cluster (``client`` / ``scheduler``; the workers must be
+able to import the same version of rpcsym; the chunk results travel back to the client, which writes them). With ``out``, every chunk is written to ``out/chunk_NNNNN.npz`` when it finishes, after a
 ``manifest.json``; ``resume=True`` skips the chunks already there.
 """
 from __future__ import annotations
