@@ -27,7 +27,8 @@ HERE = Path(__file__).resolve().parent
 ROOT = HERE.parent
 MARK = "@@BENCH-JSON@@"
 DRIVER = f"""
-import importlib.util, json, sys
+import importlib.util, json, os, sys
+sys.path.insert(0, os.path.dirname(os.path.abspath(sys.argv[1])))  # benchmarks/ (shared _timing helper)
 spec = importlib.util.spec_from_file_location("bench_module", sys.argv[1])
 mod = importlib.util.module_from_spec(spec)
 sys.modules["bench_module"] = mod

@@ -19,20 +19,14 @@ from pathlib import Path
 
 import numpy as np
 
+from _timing import best_of  # noqa: E402  (benchmarks/ is on sys.path when run as a script)
+
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent))  # the derive package lives at the root
 
 import rpcsym  # noqa: E402
 from rpcsym.generated import residualized, residualized_derivatives, rigid, rigid_derivatives  # noqa: E402
 
 
-def best_of(fn, repeat: int, number: int = 1) -> float:
-    best = np.inf
-    for _ in range(repeat):
-        t0 = time.perf_counter()
-        for _ in range(number):
-            fn()
-        best = min(best, (time.perf_counter() - t0) / number)
-    return best
 
 
 def lambdified(variant: str):

@@ -15,6 +15,8 @@ import time
 
 import numpy as np
 
+from _timing import best_of  # noqa: E402  (benchmarks/ is on sys.path when run as a script)
+
 import rpcsym
 from rpcsym.delay_roots import delay_system, rightmost_roots
 from rpcsym.loop import loop
@@ -26,14 +28,6 @@ TAU, GAIN = 0.14, 2.5
 N_MAP = 400
 
 
-def best_of(fn, repeat: int, number: int = 1) -> float:
-    best = np.inf
-    for _ in range(repeat):
-        t0 = time.perf_counter()
-        for _ in range(number):
-            fn()
-        best = min(best, (time.perf_counter() - t0) / number)
-    return best
 
 
 def generic_ig(A, A1, tau, N):

@@ -10,6 +10,8 @@ import time
 import control
 import numpy as np
 
+from _timing import best_of  # noqa: E402  (benchmarks/ is on sys.path when run as a script)
+
 import rpcsym
 from rpcsym.loop import loop
 from rpcsym.pilot import pilot
@@ -17,15 +19,6 @@ from rpcsym.pilot import pilot
 N_FREQ = 10_000
 
 
-def best_of(fn, repeat: int, number: int = 1) -> float:
-    """Best wall time of one call of ``fn`` (s)."""
-    best = np.inf
-    for _ in range(repeat):
-        t0 = time.perf_counter()
-        for _ in range(number):
-            fn()
-        best = min(best, (time.perf_counter() - t0) / number)
-    return best
 
 
 def main() -> None:

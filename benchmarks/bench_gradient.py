@@ -12,6 +12,8 @@ import time
 
 import numpy as np
 
+from _timing import best_of  # noqa: E402  (benchmarks/ is on sys.path when run as a script)
+
 import rpcsym
 from rpcsym.gradient import DEFAULT_PARAMETERS, TRIM_PARAMETERS, gradient
 from rpcsym.loop import loop
@@ -23,13 +25,6 @@ DELAY = 0.1  # s
 STEP = 1e-4  # relative step of the finite differences (absolute for a parameter at 0)
 
 
-def best_of(fn, repeat: int) -> float:
-    best = np.inf
-    for _ in range(repeat):
-        t0 = time.perf_counter()
-        fn()
-        best = min(best, time.perf_counter() - t0)
-    return best
 
 
 def boundary(params) -> float:

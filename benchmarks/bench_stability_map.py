@@ -10,6 +10,8 @@ import time
 
 import numpy as np
 
+from _timing import best_of  # noqa: E402  (benchmarks/ is on sys.path when run as a script)
+
 import rpcsym
 from rpcsym.loop import loop
 from rpcsym.pilot import pilot
@@ -19,13 +21,6 @@ N_FREQ = 200_000
 DELAYS = np.linspace(0.0, 0.5, 101)
 
 
-def best_of(fn, repeat: int) -> float:
-    best = np.inf
-    for _ in range(repeat):
-        t0 = time.perf_counter()
-        fn()
-        best = min(best, time.perf_counter() - t0)
-    return best
 
 
 def dense_map(L, w):
