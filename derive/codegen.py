@@ -117,6 +117,36 @@ def _shape(model: Model, name: str):
     return tuple(getattr(model, name).shape)
 
 
+def _flat_layout(outputs):
+    """Flat-buffer layout of the outputs.
+
+    Parameters
+    ----------
+    outputs : list of (name, shape, entries)
+        ``entries`` a list of (index tuple, printed value).
+
+    Returns
+    -------
+    dict with ``flat_size``, ``flat_index``, ``flat_values``, ``views`` (name, start, stop, shape repr) for
+    the scalar path and ``batch_outputs`` (name, shape repr, [(index text, position in values)]) for batches.
+    """
+    import numpy as np
+
+    offset, index, values, views, batch_outputs = 0, [], [], [], []
+    for name, shape, entries in outputs:
+        size = int(np.prod(shape))
+        per_entry = []
+        for idx, value in entries:
+            index.append(offset + int(np.ravel_multi_index(idx, shape)))
+            per_entry.append((", ".join(str(i) for i in idx), len(values)))
+            values.append(value)
+        views.append((name, offset, offset + size, repr(tuple(shape))))
+        batch_outputs.append((name, repr(tuple(shape)), per_entry))
+        offset += size
+    return dict(flat_size=offset, flat_index=repr(index), flat_values=values, views=views,
+                batch_outputs=batch_outputs)
+
+
 def generate_matrices(model: Model) -> str:
     """Source of ``generated/<variant>.py``."""
     printer = ModelPrinter()
@@ -127,7 +157,7 @@ def generate_matrices(model: Model) -> str:
     body = [f"{printer.doprint(s)} = {printer.doprint(e)}" for s, e in repl]
     grouped = {n: [] for n in MATRIX_NAMES}
     for (name, (i, j), _), red in zip(outs, reduced):
-        grouped[name].append((f"{i}, {j}", printer.doprint(red)))
+        grouped[name].append(((i, j), printer.doprint(red)))
     ctx = _common_context(model)
     ctx.update(
         title=f"Matrices M, C, K, B, D of the 6-DOF air-resonance model ({model.variant} blade pitch).",
@@ -139,7 +169,7 @@ def generate_matrices(model: Model) -> str:
         function="matrices",
         function_doc="Evaluate M, C, K, B, D for one or a batch of parameter sets (see the module docstring).",
         body=body,
-        outputs=[(n, repr(_shape(model, n)), grouped[n]) for n in MATRIX_NAMES],
+        **_flat_layout([(n, _shape(model, n), grouped[n]) for n in MATRIX_NAMES]),
         return_tuple="M, C, K, B, D",
         n_ops=_count_ops([e for _, e in repl] + list(reduced)),
         n_outputs=len(exprs),
@@ -186,7 +216,7 @@ def generate_derivatives(model: Model) -> str:
     grouped = {n: [] for n in MATRIX_NAMES}
     for (name, (i, j), _), red in zip(outs, reduced):
         for k, d in _forward_derivatives(red, params, dsym):
-            grouped[name].append((f"{k}, {i}, {j}", printer.doprint(d)))
+            grouped[name].append(((k, i, j), printer.doprint(d)))
     ctx = _common_context(model)
     n = len(MATRIX_PARAMETERS)
     ctx.update(
@@ -198,7 +228,7 @@ def generate_derivatives(model: Model) -> str:
         function="derivatives",
         function_doc="Evaluate the parameter derivatives for one or a batch of parameter sets.",
         body=body,
-        outputs=[(f"d{m}", repr((n,) + _shape(model, m)), grouped[m]) for m in MATRIX_NAMES],
+        **_flat_layout([(f"d{m}", (n,) + _shape(model, m), grouped[m]) for m in MATRIX_NAMES]),
         return_tuple="dM, dC, dK, dB, dD",
         n_ops=_count_ops([e for _, e in repl] + list(reduced)),
         n_outputs=len(exprs),
