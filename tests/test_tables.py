@@ -82,3 +82,33 @@ def test_calibration_reproduces_data_file():
     for name, (lo, hi) in CALIBRATED.items():
         assert lo <= result.values[name] <= hi
         np.testing.assert_allclose(result.values[name], p[name], rtol=2e-4, atol=1e-6, err_msg=name)
+
+
+def _lag_regressive_damping(**changes):
+    p = rpcsym.bo105().replace(**changes)
+    return rpcsym.Rotorcraft(p, residualize=False).modes().by_name("lag_regressive").damping
+
+
+def test_lag_damping_budget_directions():
+    """The contributions MODEL.md sec. 10 lists, each alone, with the rigid chain (docs/model.md sec. 10)."""
+    nominal = _lag_regressive_damping()
+    beta0 = rpcsym.bo105().beta0
+    # the aerodynamic damping alone leaves the lag regressive mode near neutral
+    assert abs(_lag_regressive_damping(lag_structural_damping=0.0)) < 0.005
+    # the airframe coupling costs damping
+    assert _lag_regressive_damping(ixx=1e12, iyy=1e12) > nominal + 0.005
+    # coning (Coriolis flap-lag coupling) costs damping, more coning costs more
+    assert _lag_regressive_damping(beta0=0.0) > nominal + 0.003
+    assert _lag_regressive_damping(beta0=2 * beta0) < nominal - 0.003
+    # the induced-drag terms and the profile drag add a little
+    assert nominal - 0.01 < _lag_regressive_damping(theta0=0.0, inflow=0.0) < nominal - 0.002
+    assert nominal - 0.01 < _lag_regressive_damping(profile_drag=0.0) < nominal - 0.001
+
+
+def test_seat_sign_sets_the_shape_of_the_boundary():
+    """Seat below the centre of mass: the minimum of the boundary at a few hundred ms; above: near zero."""
+    below = rpcsym.stability_map(rpcsym.loop(rpcsym.Rotorcraft(), rpcsym.pilot(1))).min_gain()
+    above = rpcsym.stability_map(rpcsym.loop(rpcsym.Rotorcraft(rpcsym.bo105().replace(seat_height=0.5)),
+                                             rpcsym.pilot(1))).min_gain()
+    assert 0.15 < below.delay_s < 0.35 and 1.5 < below.gain < 5
+    assert above.delay_s < 0.02
