@@ -373,8 +373,8 @@ class StabilityMap:
     def min_gain(self) -> MapPoint:
         """The lowest point of the map: ``G = 1/max|H_nom|`` at the smallest non-negative delay of that frequency.
 
-        The peak of ``|H_nom(jw)|`` on the grid is refined with a bounded scalar optimiser between its grid
-        neighbours.
+        The five highest peaks of ``|H_nom(jw)|`` on the grid are each refined with a bounded scalar optimiser
+        between their grid neighbours, and the highest refined peak is taken.
 
         Returns
         -------
@@ -382,20 +382,31 @@ class StabilityMap:
             ``(gain, delay_s, freq_hz)``.
         """
         w = self.omega
-        i = int(np.argmin(self.gain))
-        if 0 < i < w.size - 1:
-            res = scipy.optimize.minimize_scalar(
-                lambda x: -np.log(np.abs(self.loop.response(1j * x))), bounds=(w[i - 1], w[i + 1]),
-                method="bounded", options={"xatol": 1e-13 * w[i]})
-            x = float(res.x)
-            j = i if x >= w[i] else i - 1
-        else:
-            x = float(w[i])
-            j = min(i, w.size - 2)
-        ph, H = self._phase_at(np.array([x]), np.array([j]))
-        G = float(1.0 / np.abs(H[0]))
-        if G > self.gain[i]:  # never worse than the grid
-            x, G, ph = float(w[i]), float(self.gain[i]), np.array([self.phase[i]])
+        g = self.gain
+        # the five lowest local minima of the grid gain are refined (not only the lowest), so that a peak of
+        # |H_nom| that the grid samples off its top cannot hide behind a lower, better sampled one
+        interior = np.flatnonzero((g[1:-1] <= g[:-2]) & (g[1:-1] <= g[2:])) + 1
+        candidates = [int(i) for i in interior[np.argsort(g[interior])][:5]]
+        if int(np.argmin(g)) not in candidates:
+            candidates.append(int(np.argmin(g)))
+        best = None
+        for i in candidates:
+            if 0 < i < w.size - 1:
+                res = scipy.optimize.minimize_scalar(
+                    lambda x: -np.log(np.abs(self.loop.response(1j * x))), bounds=(w[i - 1], w[i + 1]),
+                    method="bounded", options={"xatol": 1e-13 * w[i]})
+                x = float(res.x)
+                j = i if x >= w[i] else i - 1
+            else:
+                x = float(w[i])
+                j = min(i, w.size - 2)
+            ph, H = self._phase_at(np.array([x]), np.array([j]))
+            G = float(1.0 / np.abs(H[0]))
+            if G > g[i]:  # never worse than the grid
+                x, G, ph = float(w[i]), float(g[i]), np.array([self.phase[i]])
+            if best is None or G < best[1]:
+                best = (x, G, ph)
+        x, G, ph = best
         delay = float(np.mod(ph[0] - np.pi, _TWO_PI) / x)
         return MapPoint(G, delay, x / _TWO_PI)
 

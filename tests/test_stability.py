@@ -406,3 +406,27 @@ def test_tangential_pair_of_crossings_is_found():
     assert not np.any(np.abs(above - w_turn) < 0.05)
     with pytest.raises(ValueError, match="one delay"):
         smap.crossings([0.1, 0.2])
+
+
+class _TwoPeaks:
+    """A loop whose |H| has two peaks of nearly equal height: a broad one and a sharp one."""
+
+    def response(self, s):
+        s = np.asarray(s, dtype=complex)
+        broad = 100.0 / (s**2 + 4.0 * s + 100.0)
+        sharp = 8.0 / (s**2 + 0.28 * s + 196.0)
+        return broad + sharp
+
+
+def test_min_gain_finds_the_highest_of_nearly_equal_peaks():
+    """On a coarse grid the sharp (higher) peak is sampled well off its top, so the grid's lowest gain lies at
+    the broad peak; min_gain must still return the true lowest point, at the sharp peak."""
+    from rpcsym.stability import stability_map as smap
+
+    m = smap(_TwoPeaks(), f_min_hz=0.5, f_max_hz=5.0, n=60, refine=False)
+    assert m.freq_hz[np.argmin(m.gain)] < 1.6  # the grid alone points at the broad peak
+    w = np.linspace(2 * np.pi * 0.5, 2 * np.pi * 5.0, 400_001)
+    dense = 1.0 / np.abs(_TwoPeaks().response(1j * w))
+    assert m.min_gain().gain == pytest.approx(dense.min(), rel=1e-6)
+    assert m.min_gain().freq_hz == pytest.approx(w[np.argmin(dense)] / (2 * np.pi), rel=1e-4)
+    assert m.min_gain().freq_hz > 2.2
