@@ -63,6 +63,7 @@ from .loop import Loop, loop as make_loop
 from .parameters import MATRIX_PARAMETERS, NAMES, SPEC_BY_NAME, unknown_name_error
 from .params import Params
 from .pilot import G_ACCEL, Pilot, pilot as make_pilot
+from .rootfind import illinois
 from .rotorcraft import Rotorcraft
 
 __all__ = ["Gradient", "gradient", "trim_jacobian", "response_derivatives", "mode_derivatives",
@@ -554,33 +555,16 @@ def _turning_points(lp: Loop, smap, tau: float, g_max: float,
     if cand.size == 0:
         return []
 
-    def slope(x):
+    def slope(x, sel=None):
         return (lp.derivative(1j * x) / lp.response(1j * x)).real - tau
 
-    # vectorised Illinois regula falsi on d phi/dw = tau in [w[i-1], w[i+1]] (grid point i if no sign change)
+    def converged(a_, b_, fx, sel):
+        return (b_ - a_ <= 1e-13 * b_) | (np.abs(fx) <= 1e-13 * (tau + np.abs(fx - tau)))
+
+    # Illinois regula falsi on d phi/dw = tau in [w[i-1], w[i+1]] (grid point i if no sign change)
     a, b = w[cand - 1].astype(float), w[cand + 1].astype(float)
     fa, fb = slope(a), slope(b)
-    x = w[cand].astype(float)
-    active = fa * fb < 0
-    side = np.zeros(cand.size, dtype=np.int8)
-    for _ in range(60):
-        sel = np.flatnonzero(active)
-        if sel.size == 0:
-            break
-        A, B, FA, FB = a[sel], b[sel], fa[sel], fb[sel]
-        xs = (A * FB - B * FA) / (FB - FA)
-        bad = ~((xs > A) & (xs < B))
-        xs[bad] = 0.5 * (A[bad] + B[bad])
-        fx = slope(xs)
-        x[sel] = xs
-        left = np.sign(fx) == np.sign(FA)
-        prev = side[sel]
-        a[sel], b[sel] = np.where(left, xs, A), np.where(left, B, xs)
-        fa[sel] = np.where(left, fx, np.where(prev == -1, 0.5 * FA, FA))
-        fb[sel] = np.where(left, np.where(prev == 1, 0.5 * FB, FB), fx)
-        side[sel] = np.where(left, 1, -1)
-        done = (b[sel] - a[sel] <= 1e-13 * b[sel]) | (np.abs(fx) <= 1e-13 * (tau + np.abs(fx - tau)))
-        active[sel[done]] = False
+    x = illinois(slope, a, b, fa, fb, w[cand].astype(float), fa * fb < 0, converged)
     H = lp.response(1j * x)
     G = 1.0 / np.abs(H)
     phase = ph[cand] + np.angle(H / smap.response[cand])

@@ -19,6 +19,7 @@ import numpy as np
 import scipy.optimize
 
 from .freqresp import _positive_finite, frequency_grid, refine_frequencies
+from .rootfind import illinois
 
 __all__ = ["StabilityMap", "MapPoint", "CriticalGain", "stability_map"]
 
@@ -343,29 +344,12 @@ class StabilityMap:
         everything = np.arange(a.size)
         fa, fb = F(a, everything), F(b, everything)
         x = np.where(np.abs(fa) <= np.abs(fb), a, b)
-        side = np.zeros(a.size, dtype=np.int8)
         active = (fa != 0) & (fb != 0) & (np.sign(fa) != np.sign(fb))
-        for _ in range(max_iter):
-            sel = np.nonzero(active)[0]
-            if sel.size == 0:
-                break
-            A, B, FA, FB = a[sel], b[sel], fa[sel], fb[sel]
-            xs = (A * FB - B * FA) / (FB - FA)
-            bad = ~((xs > A) & (xs < B))
-            xs[bad] = 0.5 * (A[bad] + B[bad])
-            fx = F(xs, sel)
-            x[sel] = xs
-            left = np.sign(fx) == np.sign(FA)
-            # Illinois: halve the function value kept on the side that did not move twice in a row
-            s_prev = side[sel]
-            new_a = np.where(left, xs, A)
-            new_b = np.where(left, B, xs)
-            new_fa = np.where(left, fx, np.where(s_prev == -1, 0.5 * FA, FA))
-            new_fb = np.where(left, np.where(s_prev == 1, 0.5 * FB, FB), fx)
-            a[sel], b[sel], fa[sel], fb[sel] = new_a, new_b, new_fa, new_fb
-            side[sel] = np.where(left, 1, -1)
-            done = (new_b - new_a <= 4e-16 * new_b) | (np.abs(fx) <= 1e-15 * (1.0 + np.abs(base[sel])))
-            active[sel[done]] = False
+
+        def converged(a_, b_, fx, sel):
+            return (b_ - a_ <= 4e-16 * b_) | (np.abs(fx) <= 1e-15 * (1.0 + np.abs(base[sel])))
+
+        x = illinois(F, a, b, fa, fb, x, active, converged, max_iter)
         H = self.loop.response(1j * x)
         return x, 1.0 / np.abs(H)
 
