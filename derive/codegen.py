@@ -85,6 +85,15 @@ def _cse(exprs):
     return sp.cse(exprs, symbols=syms, order="canonical")
 
 
+def _checked_cse(model: Model):
+    """Nonzero entries of the model, checked for undeclared symbols, and their joint CSE."""
+    outs = _outputs(model)
+    exprs = [e for _, _, e in outs]
+    _check_symbols(exprs)
+    repl, reduced = _cse(exprs)
+    return outs, repl, reduced
+
+
 def _count_ops(lines_exprs):
     return sum(sp.count_ops(e) for e in lines_exprs)
 
@@ -150,10 +159,7 @@ def _flat_layout(outputs):
 def generate_matrices(model: Model) -> str:
     """Source of ``generated/<variant>.py``."""
     printer = ModelPrinter()
-    outs = _outputs(model)
-    exprs = [e for _, _, e in outs]
-    _check_symbols(exprs)
-    repl, reduced = _cse(exprs)
+    outs, repl, reduced = _checked_cse(model)
     body = [f"{printer.doprint(s)} = {printer.doprint(e)}" for s, e in repl]
     grouped = {n: [] for n in MATRIX_NAMES}
     for (name, (i, j), _), red in zip(outs, reduced):
@@ -172,7 +178,7 @@ def generate_matrices(model: Model) -> str:
         **_flat_layout([(n, _shape(model, n), grouped[n]) for n in MATRIX_NAMES]),
         return_tuple="M, C, K, B, D",
         n_ops=_count_ops([e for _, e in repl] + list(reduced)),
-        n_outputs=len(exprs),
+        n_outputs=len(outs),
         extra="",
     )
     return _render(ctx)
@@ -199,10 +205,7 @@ def _forward_derivatives(expr, params, dsym):
 def generate_derivatives(model: Model) -> str:
     """Source of ``generated/<variant>_derivatives.py`` (forward accumulation on the CSE graph)."""
     printer = ModelPrinter()
-    outs = _outputs(model)
-    exprs = [e for _, _, e in outs]
-    _check_symbols(exprs)
-    repl, reduced = _cse(exprs)
+    outs, repl, reduced = _checked_cse(model)
     params = list(PARAMETER_SYMBOLS)
     # derivative symbols of every intermediate, with respect to every parameter (only the nonzero ones)
     dsym = {}  # (intermediate symbol, k) -> derivative symbol or expression
@@ -231,7 +234,7 @@ def generate_derivatives(model: Model) -> str:
         **_flat_layout([(f"d{m}", (n,) + _shape(model, m), grouped[m]) for m in MATRIX_NAMES]),
         return_tuple="dM, dC, dK, dB, dD",
         n_ops=_count_ops([e for _, e in repl] + list(reduced)),
-        n_outputs=len(exprs),
+        n_outputs=len(outs),
         extra=f"; derivatives for {n} parameters",
     )
     return _render(ctx)

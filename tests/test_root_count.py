@@ -9,24 +9,12 @@ from rpcsym.loop import loop
 from rpcsym.pilot import pilot
 from rpcsym.root_count import CountMap, count_map, crossing_directions, d_decomposition, unstable_count
 from rpcsym.stability import stability_map
+from systems import plant_with_pilot
 
 
 def tf(num, den):
     A, B, C, D = scipy.signal.tf2ss(num, den)
     assert np.all(D == 0)
-    return A, B, C
-
-
-def plant_with_pilot():
-    A = np.zeros((5, 5))
-    B = np.zeros((5, 1))
-    C = np.zeros((1, 5))
-    A[0, 1] = 1.0
-    A[1, 0], A[1, 1], B[1, 0] = -100.0, -0.4, 100.0
-    A[2, 3] = 1.0
-    A[3, 2], A[3, 3], A[3, 0] = -196.0, -2 * 0.27 * 14.0, 196.0
-    A[4, 4], A[4, 2] = -2.0, 2.0
-    C[0, 4], C[0, 2] = 1.0, 0.3
     return A, B, C
 
 

@@ -8,19 +8,7 @@ from rpcsym.delay_roots import rightmost_roots
 from rpcsym.loop import loop
 from rpcsym.pilot import pilot
 from rpcsym.simulate import SimulationResult, simulate
-
-
-def plant_with_pilot():
-    A = np.zeros((5, 5))
-    B = np.zeros((5, 1))
-    C = np.zeros((1, 5))
-    A[0, 1] = 1.0
-    A[1, 0], A[1, 1], B[1, 0] = -100.0, -0.4, 100.0
-    A[2, 3] = 1.0
-    A[3, 2], A[3, 3], A[3, 0] = -196.0, -2 * 0.27 * 14.0, 196.0
-    A[4, 4], A[4, 2] = -2.0, 2.0
-    C[0, 4], C[0, 2] = 1.0, 0.3
-    return A, B, C
+from systems import plant_with_pilot
 
 
 @pytest.fixture(scope="module")
