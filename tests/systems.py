@@ -16,3 +16,17 @@ def plant_with_pilot():
     A[4, 4], A[4, 2] = -2.0, 2.0
     C[0, 4], C[0, 2] = 1.0, 0.3
     return A, B, C
+
+
+def multiset_close(a, b, tol):
+    """Every element of a has a distinct partner in b within tol (greedy nearest match)."""
+    a, b = list(np.asarray(a)), list(np.asarray(b))
+    if len(a) != len(b):
+        return False
+    for x in a:
+        d = [abs(x - y) for y in b]
+        k = int(np.argmin(d))
+        if d[k] > tol:
+            return False
+        b.pop(k)
+    return True

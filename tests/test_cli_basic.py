@@ -21,6 +21,7 @@ from rpcsym.cli.common import (add_vehicle_arguments, format_table, params_from_
                                to_jsonable, vehicle_from_args)
 from rpcsym.cli.main import main
 from rpcsym.parameters import NAMES, SPEC_BY_NAME
+from systems import multiset_close
 
 MODE_KEYS = {"name", "real", "imag", "freq_hz", "damping"}
 
@@ -33,19 +34,6 @@ def run_cli(capsys, *argv):
         rc = exc.code
     out, err = capsys.readouterr()
     return rc, out, err
-
-
-def multiset_close(a, b, tol):
-    a, b = list(a), list(b)
-    if len(a) != len(b):
-        return False
-    for x in a:
-        d = [abs(x - y) for y in b]
-        k = int(np.argmin(d))
-        if d[k] > tol:
-            return False
-        b.pop(k)
-    return True
 
 
 def all_roots(modes_json):

@@ -24,6 +24,7 @@ from rpcsym.modes import (DOFS, MODE_NAMES, _zero_basis, mac, modes_from_matrice
                           track_modes)
 from rpcsym.parameters import MATRIX_PARAMETERS
 from rpcsym.rotorcraft import STATES, generated_module
+from systems import multiset_close
 
 OMEGA = 44.4
 
@@ -58,20 +59,6 @@ def expected_decoupled(nu_b=1.117, c_b=0.3, nu_z=0.67, c_z=0.02, m_roll=6.0, c_r
     out["roll_attitude"] = 0j
     out["pitch_attitude"] = 0j
     return out
-
-
-def multiset_close(a, b, tol):
-    """Every element of a has a distinct partner in b within tol (greedy on sorted distances)."""
-    a, b = list(np.asarray(a)), list(np.asarray(b))
-    if len(a) != len(b):
-        return False
-    for x in a:
-        d = [abs(x - y) for y in b]
-        k = int(np.argmin(d))
-        if d[k] > tol:
-            return False
-        b.pop(k)
-    return True
 
 
 def is_placeholder(residualize: bool) -> bool:
