@@ -150,7 +150,7 @@ def numeric_blade_sum(params, residualize: bool, weight=None, psi0: float = 0.0,
     M = -total[:, 12:18] * om**2 / ref
     C = -total[:, 6:12] * om / ref
     K = -total[:, 0:6] / ref
-    K[4, 5] = rigid.matrices(params.matrix_vector())[2][4, 5] if anti_torque is None else anti_torque
+    K[4, 5] = rigid.matrices(params.vector(rigid.PARAMETERS))[2][4, 5] if anti_torque is None else anti_torque
     B = total[:, 18:20] / ref
     return M, C, K, B
 
@@ -227,12 +227,15 @@ class Variant:
     nr : tuple
         Non-rotating flap and lag frequencies (/rev) of the flexure springs for ``springs="flexure"``.
     angle : str
-        Pitch of the flexure's principal axes: ``"collective"`` (theta0, the pitch at 0.75 R) or ``"station"``
-        (the trim pitch of the section at the lag hinge, theta0 + twist (e/R - 0.75)).
+        Pitch of the flexure's principal axes: ``"collective"`` (theta0, the pitch at 0.75 R), ``"station"``
+        (the trim pitch of the section at the lag hinge, theta0 + twist (e/R - 0.75)) or ``"data"`` (theta0 +
+        ``flexure_pitch_offset`` of the data file, as the generated models do).
     changes : dict
         Parameter replacements (data-set candidates), applied before the recalibration.
     retrim : bool
         Recompute beta0, theta0, inflow and profile drag by hover trim after the changes (e.g. precone).
+    bounds : dict
+        Calibration ranges that replace those of ``rpcsym.analysis.calibrate.CALIBRATED``.
     """
 
     name: str
@@ -244,6 +247,7 @@ class Variant:
     angle: str = "collective"
     changes: dict = field(default_factory=dict)
     retrim: bool = False
+    bounds: dict = field(default_factory=dict)
 
 
 def flexure_springs(params, nr: tuple) -> tuple[float, float]:
@@ -274,6 +278,8 @@ def extra_stiffness(params, variant: Variant):
     theta = params.theta0
     if variant.angle == "station":
         theta = params.theta0 + params.twist * (params.lag_hinge_offset - 0.75)
+    elif variant.angle == "data":
+        theta = params.theta0 + params.flexure_pitch_offset
     return flexure_stiffness(kb, kz, theta, variant.coupling) - np.diag([kb, kz])
 
 
@@ -293,7 +299,7 @@ def matrices(params, variant: Variant):
 
     M, C, K, B = numeric_blade_sum(params, variant.residualize, TERM_SETS[variant.terms],
                                    blade_stiffness=extra_stiffness(params, variant))
-    D = rigid.matrices(params.matrix_vector())[4]
+    D = rigid.matrices(params.vector(rigid.PARAMETERS))[4]
     return M, C, K, B, D
 
 
@@ -409,8 +415,9 @@ def fit(variant: Variant, base=None, names=None):
 
     base = prepare(variant, base)
     names = list(CALIBRATED) if names is None else list(names)
-    lo = np.array([CALIBRATED[n][0] for n in names])
-    hi = np.array([CALIBRATED[n][1] for n in names])
+    ranges = {**CALIBRATED, **variant.bounds}
+    lo = np.array([ranges[n][0] for n in names])
+    hi = np.array([ranges[n][1] for n in names])
 
     def fun(x):
         r = table_residuals(base.replace(**dict(zip(names, x))), variant, True)
@@ -463,11 +470,14 @@ HEADER = ("| candidate | T3 within tol. | T2 within tol. | lag regressive | body
 SOUTHWELL_NR = (0.235, 0.515)
 _MH2 = 4 * 27.3 * 1.48**2  # blade masses at the hub, about the centre of mass (kg m^2)
 _R1 = dict(coupling=1.0, springs="flexure", angle="station")
+_N0 = dict(coupling=1.0, springs="flexure", angle="data")  # the nominal model (docs/model.md sec. 16.6, 17)
 
 #: the candidates of the term study (each recalibrated to Table 3 by :func:`study`)
 CANDIDATES = (
-    Variant("A0 nominal (residualized, displacement terms)"),
-    Variant("A1 rigid chain (Table 2 model, no refit)", residualize=False),
+    Variant("N0 nominal: R=1 flexure springs, flexure pitch theta0 + 0.0837 rad (data file)", **_N0),
+    Variant("N1 nominal, rigid chain (Table 2 model, no refit)", residualize=False, **_N0),
+    Variant("A0 uncoupled (residualized, displacement terms; the nominal before this study)"),
+    Variant("A1 uncoupled, rigid chain (no refit)", residualize=False),
     Variant("B1 flap-lag coupling R=1, model springs", coupling=1.0, springs="model"),
     Variant("B2 R=1, centre-hinge springs (Ormiston-Hodges)", coupling=1.0, springs="centre_hinge"),
     Variant("B3 R=1, flexure springs, collective pitch", coupling=1.0, springs="flexure"),
@@ -491,6 +501,11 @@ CANDIDATES = (
                                                                                 iyy=4892.0 - _MH2), **_R1),
     Variant("E1 precone 2.5 deg (hover retrim)", changes=dict(precone=math.radians(2.5)), retrim=True),
     Variant("E2 precone 2.5 deg + R=1 flexure", changes=dict(precone=math.radians(2.5)), retrim=True, **_R1),
+    Variant("F1 nominal, lag hinge range to 0.35 (cantilever mode-shape equivalent hinge near 0.27 R)", **_N0,
+            bounds={"lag_hinge_offset": (0.10, 0.35)}),
+    Variant("F2 nominal + blade I_beta 231.7 kg m^2 (Padfield; non-uniform blade, Lock 5.08)", **_N0,
+            changes=dict(blade_flap_inertia=231.7, lock_number=5.08)),
+    Variant("F3 nominal + Padfield airframe inertias (1433, 4973)", **_N0, changes=dict(ixx=1433.0, iyy=4973.0)),
 )
 
 

@@ -9,8 +9,8 @@ Adding a model: append a :class:`ModelSpec` to :data:`MODELS` and run ``python -
 Adding an option: append an :class:`Option` to :data:`OPTIONS` (name, allowed values, default, the stage of
 the derivation that consumes it, the extra parameters each value needs) and read it with
 ``options["name"]`` in the derivation function it changes (``derive.blade`` for stage ``"loads"``, the
-per-blade loads; ``derive.assemble`` for stage ``"assembly"``). The option with its default value must
-leave every existing model unchanged. The physics of every option is written in ``docs/model.md`` sec. 16.
+per-blade loads; ``derive.assemble`` for stage ``"assembly"``). A new option's default value must leave
+every existing model unchanged. The physics of every option is written in ``docs/model.md`` sec. 16.
 """
 from __future__ import annotations
 
@@ -33,7 +33,7 @@ class Option:
     values : tuple of str
         Allowed values; the first is not special, see ``default``.
     default : str
-        The value of today's default model; with it the option changes nothing.
+        The value of the nominal model (docs/model.md sec. 16); a model that does not name the option gets it.
     stage : str
         ``"loads"`` if the value changes the per-blade loads (they are derived once per distinct set of
         ``"loads"`` options and shared by the models), ``"assembly"`` if it acts after the loads.
@@ -82,7 +82,7 @@ OPTIONS: Mapping[str, Option] = MappingProxyType({o.name: o for o in (
            "roll_pitch: roll and pitch about the centre of mass; roll_pitch_translation: also free "
            "longitudinal and lateral translation x_cg, y_cg (in rotor radii)",
            parameters={"roll_pitch_translation": ("mass",)}),
-    Option("flap_lag_coupling", ("none", "elastic"), "none", "assembly",
+    Option("flap_lag_coupling", ("none", "elastic"), "elastic", "assembly",
            "none: flap and lag root springs uncoupled; elastic: structural flap-lag coupling of a root "
            "flexure outboard of the pitch bearing (share R turning with the trim pitch; derive/flexure.py)",
            parameters={"elastic": ("flexure_coupling", "flexure_flap_frequency", "flexure_lag_frequency",
@@ -104,12 +104,15 @@ class ModelSpec:
 
 
 #: The declared models, in generation order. ``rigid`` and ``residualized`` are the paper's Table 2 and
-#: Table 3 models and must stay bit-for-bit the same matrices.
+#: Table 3 models. Every model has the structural flap-lag coupling of the pitched root flexure (option
+#: ``flap_lag_coupling``, default ``elastic``; docs/model.md sec. 16.6 and 17) unless it says otherwise;
+#: ``residualized_uncoupled`` is the Table 3 model without it (the nominal model before issue 11).
 MODELS: tuple[ModelSpec, ...] = (
-    ModelSpec("rigid", "Table 2 model: rigid control chain, 6 DOF, uniform inflow, seat = roll only",
+    ModelSpec("rigid", "Table 2 model: rigid control chain, pitched root flexure, 6 DOF, uniform inflow, "
+              "seat = roll only",
               {"pitch": "rigid"}),
     ModelSpec("residualized", "Table 3 model (default): statically residualized blade pitch, displacement-"
-              "driven pitching moments, 6 DOF, uniform inflow, seat = roll only",
+              "driven pitching moments, pitched root flexure, 6 DOF, uniform inflow, seat = roll only",
               {"pitch": "residualized"}),
     ModelSpec("residualized_full", "Table 3 model with every pitching-moment term (rates and accelerations "
               "too) in the residualized pitch", {"pitch": "residualized", "pitch_terms": "full"}),
@@ -122,9 +125,9 @@ MODELS: tuple[ModelSpec, ...] = (
                                                                    "seat_output": "roll+recoil"}),
     ModelSpec("detailed", "Table 3 model with translation, Pitt-Peters inflow and the seat recoil",
               {"airframe": "roll_pitch_translation", "seat_output": "roll+recoil", "inflow": "pitt_peters"}),
-    ModelSpec("residualized_flexure", "Table 3 model with the structural flap-lag coupling of the pitched "
-              "root flexure (issue 11 candidate; docs/model.md sec. 17)",
-              {"pitch": "residualized", "flap_lag_coupling": "elastic"}),
+    ModelSpec("residualized_uncoupled", "Table 3 model without the structural flap-lag coupling of the root "
+              "flexure (flap and lag root springs uncoupled: the nominal model before docs/model.md sec. 17)",
+              {"pitch": "residualized", "flap_lag_coupling": "none"}),
 )
 
 #: The model the runtime uses when none is named.

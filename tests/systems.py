@@ -30,3 +30,13 @@ def multiset_close(a, b, tol):
             return False
         b.pop(k)
     return True
+
+
+def uncoupled_bo105():
+    """The nominal data before the pitched flexure became nominal (docs/model.md sec. 17): flexure coupling
+    R = 0, which switches the coupling off exactly, and the calibration of that model. Regression cases built
+    on that model (branch jumps, ties, peak switches, issue-15 grids) keep their geometry with it."""
+    import rpcsym
+
+    return rpcsym.bo105().replace(flexure_coupling=0.0, nu_zeta=0.67719, nu_theta=10.7838,
+                                  lag_structural_damping=0.015518, lag_hinge_offset=0.1)

@@ -150,7 +150,13 @@ def test_chunks_and_workers_do_not_change_the_result(cases):
     P, Q, res = cases
     other = critical_gains(P, Q, DELAYS, chunk_size=5, workers=2)
     for k in res.FIELDS:
-        np.testing.assert_array_equal(getattr(other, k), getattr(res, k))
+        a, b = getattr(other, k), getattr(res, k)
+        if a.dtype.kind in "fc":
+            # batched LAPACK calls may round differently with the batch layout (a few ulp)
+            np.testing.assert_array_equal(np.isfinite(a), np.isfinite(b))
+            np.testing.assert_allclose(a, b, rtol=1e-12, atol=0)
+        else:
+            np.testing.assert_array_equal(a, b)
 
 
 def test_modes_match_rpcsym_modes():

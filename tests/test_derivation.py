@@ -77,7 +77,7 @@ def test_collective_inflow_decouples(models):
 
 
 def test_derivatives_batch_equals_single():
-    p = random_params(5, seed=2)
+    p = random_params(5, seed=2, names=residualized_derivatives.PARAMETERS)
     batch = residualized_derivatives.derivatives(p)
     for k in range(5):
         single = residualized_derivatives.derivatives(p[k])
@@ -142,21 +142,28 @@ def test_symbolic_and_numeric_coleman_agree():
 
 
 @pytest.mark.parametrize("n_blades", [3, 4, 5])
-@pytest.mark.parametrize("name", ["rigid", "residualized", "residualized_full"])
+@pytest.mark.parametrize("name", ["rigid", "residualized", "residualized_full", "residualized_uncoupled"])
 def test_blade_sum_is_time_invariant(models, n_blades, name):
     """An explicit numeric sum of the per-blade equations over N blades, at any azimuth, with the pitching-
     moment selection of the model's pitch_terms applied numerically, gives the generated matrices (the
     symbolic path averages over psi instead)."""
-    from blade_sum import numeric_blade_sum, weight_function
+    from blade_sum import weight_function
     from modal import module
+
+    from derive.lag_study import flexure_springs, flexure_stiffness, numeric_blade_sum
 
     p = rpcsym.bo105().replace(n_blades=n_blades, k_pbeta=0.2, k_pzeta=-0.1)
     mod = module(name)
     residualize = mod.OPTIONS["pitch"] == "residualized"
     weight = weight_function(mod.OPTIONS["pitch_terms"]) if residualize else None
+    extra = None
+    if mod.OPTIONS["flap_lag_coupling"] == "elastic":
+        # the pitched flexure as an extra per-blade spring matrix, in numpy (derive/lag_study.py)
+        kb, kz = flexure_springs(p, (p.flexure_flap_frequency, p.flexure_lag_frequency))
+        extra = flexure_stiffness(kb, kz, p.theta0 + p.flexure_pitch_offset, p.flexure_coupling) - np.diag([kb, kz])
     M, C, K, B, _ = mod.matrices(p.vector(mod.PARAMETERS))
     for psi0 in (0.0, 0.41, 1.3):
-        Mn, Cn, Kn, Bn = numeric_blade_sum(p, residualize, weight, psi0=psi0)
+        Mn, Cn, Kn, Bn = numeric_blade_sum(p, residualize, weight, psi0=psi0, blade_stiffness=extra)
         np.testing.assert_allclose(Mn, M, atol=1e-12)
         np.testing.assert_allclose(Cn, C, atol=1e-12)
         np.testing.assert_allclose(Kn, K, atol=1e-12)

@@ -89,7 +89,7 @@ def test_compiled_kernel_matches_python(variant):
 
 
 def test_bad_arguments():
-    with pytest.raises(ValueError, match="expected 25 parameters"):
+    with pytest.raises(ValueError, match=f"expected {len(rigid_derivatives.PARAMETERS)} parameters"):
         rigid_derivatives.matrices_and_derivatives(np.zeros(3))
     with pytest.raises(ValueError, match="kernel must be"):
         rigid_derivatives.matrices_and_derivatives(parameter_sets(1, 0)[0], kernel="fortran")
@@ -99,7 +99,7 @@ def test_without_a_compiler_the_python_kernel_runs(tmp_path):
     """A plain install: no compiler and an empty cache give the Python kernel (and say why)."""
     code = ("import numpy as np, rpcsym\n"
             "from rpcsym.generated import rigid_derivatives as d\n"
-            "p = rpcsym.bo105().matrix_vector()\n"
+            "p = rpcsym.bo105().vector(d.PARAMETERS)\n"
             "a = d.matrices_and_derivatives(p)\n"
             "b = d.matrices_and_derivatives(p, kernel='python')\n"
             "assert all(np.array_equal(x, y) for x, y in zip(a[0] + a[1], b[0] + b[1]))\n"

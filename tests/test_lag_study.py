@@ -57,8 +57,8 @@ def test_flexure_stiffness_rejects_bad_coupling():
 
 @pytest.mark.parametrize("residualize", [True, False])
 def test_uncoupled_variant_equals_generated(residualize):
-    """Without coupling the study's matrices are the generated model's (independent numeric path)."""
-    p = rpcsym.bo105()
+    """Without coupling the study's matrices are the generated model's at R = 0 (independent numeric path)."""
+    p = rpcsym.bo105().replace(flexure_coupling=0.0)
     v = rpcsym.Rotorcraft(p, residualize=residualize)
     M, C, K, B, D = L.matrices(p, L.Variant("x", residualize=residualize))
     for a, b in ((M, v.M), (C, v.C), (K, v.K), (B, v.B), (D, v.D)):
@@ -105,17 +105,21 @@ def test_coupling_keeps_the_conservative_structure():
 
 
 def test_lag_peak_measure_on_the_nominal_model():
-    """The study's peak measure on the nominal data reproduces issue 11's figure (2.5 dB)."""
-    p = rpcsym.bo105()
-    assert L.lag_peak_db(p, L.Variant("nominal")) == pytest.approx(2.5, abs=0.1)
+    """The study's peak measure: issue 11's figure (2.5 dB) on the uncoupled model with its calibration, and
+    the nominal model's (docs/model.md sec. 17) on the nominal data, by the study's numeric path."""
+    from systems import uncoupled_bo105
+
+    assert L.lag_peak_db(uncoupled_bo105(), L.Variant("uncoupled")) == pytest.approx(2.5, abs=0.1)
+    nominal = L.Variant("N0", coupling=1.0, springs="flexure", angle="data")
+    assert L.lag_peak_db(rpcsym.bo105(), nominal) == pytest.approx(3.8, abs=0.1)
 
 
-# --- the declared model with flap_lag_coupling = elastic (generated code) ---------------------------
+# --- the declared models with flap_lag_coupling = elastic (the nominal; generated code) ----------------
 
 def _flexure_module():
     import importlib
 
-    return importlib.import_module("rpcsym.generated.residualized_flexure")
+    return importlib.import_module("rpcsym.generated.residualized")
 
 
 def _declared(p, module):
@@ -127,19 +131,22 @@ def test_declared_flexure_model_uses_the_flexure_parameters():
     assert mod.OPTIONS["flap_lag_coupling"] == "elastic"
     for name in ("flexure_coupling", "flexure_flap_frequency", "flexure_lag_frequency", "flexure_pitch_offset"):
         assert name in mod.PARAMETERS
-    from rpcsym.generated import residualized
+    from rpcsym.generated import residualized_uncoupled
 
-    assert "flexure_coupling" not in residualized.PARAMETERS
+    assert residualized_uncoupled.OPTIONS["flap_lag_coupling"] == "none"
+    assert "flexure_coupling" not in residualized_uncoupled.PARAMETERS
 
 
 @pytest.mark.parametrize("change", [{"flexure_coupling": 0.0}, {"theta0": 0.0}])
 def test_declared_flexure_model_limits_equal_none(change):
-    """R = 0, or a zero flexure pitch (theta0 = 0, no offset), recovers the residualized model."""
-    from rpcsym.generated import residualized
+    """R = 0, or a zero flexure pitch (theta0 = 0, no offset), recovers the uncoupled model."""
+    from rpcsym.generated import residualized_uncoupled
 
     p = rpcsym.bo105().replace(**change)
+    if "theta0" in change:
+        p = p.replace(flexure_pitch_offset=0.0)
     a = _declared(p, _flexure_module())
-    b = _declared(p, residualized)
+    b = _declared(p, residualized_uncoupled)
     for x, y in zip(a, b):
         np.testing.assert_allclose(x, y, rtol=1e-13, atol=1e-15 * np.abs(y).max())
 
@@ -175,7 +182,7 @@ def test_declared_flexure_derivatives_match_central_differences():
     import importlib
 
     mod = _flexure_module()
-    der = importlib.import_module("rpcsym.generated.residualized_flexure_derivatives")
+    der = importlib.import_module("rpcsym.generated.residualized_derivatives")
     p = rpcsym.bo105().replace(flexure_coupling=0.7, flexure_pitch_offset=0.05)
     x = p.vector(mod.PARAMETERS)
     d = der.derivatives(x)

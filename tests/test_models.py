@@ -95,7 +95,7 @@ def test_options_off_reproduce_the_default_model(name):
         pytest.skip("a different pitch relation (compared in test_derivation and the term study)")
     got, ref = matrices(name), matrices(DEFAULT)
     n = 6
-    if opts.get("flap_lag_coupling", "none") != "none":
+    if opts.get("flap_lag_coupling") != MODELS[DEFAULT]["options"].get("flap_lag_coupling"):
         # the structural flap-lag coupling is off at R = 0 (it adds springs only, no coordinates)
         p0 = rpcsym.bo105().replace(flexure_coupling=0.0)
         ref, got = matrices(DEFAULT, p0), matrices(name, p0)
@@ -152,7 +152,11 @@ def test_recoil_output_closed_form(name, changes):
     expected[states.index("beta_1s")] = k * S_beta * np.sin(p.beta0)
     np.testing.assert_allclose(D, expected, rtol=1e-12, atol=1e-15)
     if not changes:
-        # the figure of the issue: 0.011 on the lag pair against 0.10 on the roll acceleration
+        # the figure of the issue, for the lag hinge at 0.1 R it was calibrated to then (the uncoupled model's
+        # data): 0.011 on the lag pair against 0.10 on the roll acceleration
+        from systems import uncoupled_bo105
+
+        D = matrices(name, uncoupled_bo105())[4][0]
         assert abs(np.hypot(D[states.index("zeta_1c")], D[states.index("zeta_1s")]) - 0.0106) < 5e-4
         assert abs(abs(D[states.index("alpha_x")]) - 0.1018) < 5e-4
 

@@ -503,7 +503,8 @@ def test_tracking_accepts_vehicles_and_reports_lost_modes():
 def _sweep_values(name: str, nominal: float, n: int) -> tuple[np.ndarray, np.ndarray]:
     """Two sweeps outward from the nominal value: up to +10 % and down to -10 % (absolute ranges for
     the parameters with nominal 0)."""
-    absolute = {"lag_damping": (0.0, 0.027), "k_pbeta": (-0.1, 0.1), "k_pzeta": (-0.1, 0.1)}
+    absolute = {"lag_damping": (0.0, 0.027), "k_pbeta": (-0.1, 0.1), "k_pzeta": (-0.1, 0.1),
+                "flexure_coupling": (0.6, 1.0)}  # R = 1 nominal, its plausible range [0.6, 1]
     if name in absolute or nominal == 0.0:
         lo, hi = absolute.get(name, (-0.01, 0.01))
         return np.linspace(nominal, hi, n), np.linspace(nominal, lo, n)
@@ -511,6 +512,7 @@ def _sweep_values(name: str, nominal: float, n: int) -> tuple[np.ndarray, np.nda
 
 
 SWEPT = [p for p in MATRIX_PARAMETERS if p != "n_blades"]  # integer: no +/-10 % sweep
+SWEPT += ["flexure_coupling", "flexure_flap_frequency", "flexure_lag_frequency", "flexure_pitch_offset"]
 ROTOR_NAMES = ("flap_regressive", "lag_regressive", "lag_progressive", "flap_progressive")
 
 
@@ -543,9 +545,9 @@ def test_tracking_keeps_names_through_parameter_sweeps(residualize):
     failures = []
     for name in SWEPT:
         for values in _sweep_values(name, base[name], 11):
-            P = np.array([base.replace(**{name: float(x)}).matrix_vector() for x in values])
+            P = np.array([base.replace(**{name: float(x)}).vector(mod.PARAMETERS) for x in values])
             M, C, K, _, _ = mod.matrices(P)
-            omegas = P[:, MATRIX_PARAMETERS.index("omega")]
+            omegas = P[:, mod.PARAMETERS.index("omega")]
             sets = [modes_from_matrices(M[k], C[k], K[k], omegas[k]) for k in range(len(values))]
             tracks = track_modes(sets)
             stable = 1
@@ -620,9 +622,9 @@ def test_nominal_paper_labels_and_content_names():
 
 
 def test_heavy_airframe_continuation_of_the_paper_names():
-    """Evidence for docs/model.md "Mode names": scale both airframe inertias from 2.4x down to 1x. At 2.4x the
+    """Evidence for docs/model.md "Mode names": scale both airframe inertias from 2.6x down to 1x. At 2.6x the
     paper's structure holds with pure content (a real roll subsidence, roll > 0.9; a complex flap regressive
-    pair); near 2.13x the flap regressive pair has split into two real roots (four real non-zero roots); by 2.05x
+    pair); near 2.2x the flap regressive pair has split into two real roots (four real non-zero roots); by 2.05x
     one of them has merged with the roll subsidence into the oscillatory pair that the paper calls
     flap_regressive, and the other is the real root it calls roll_subsidence."""
     p = Rotorcraft().params
@@ -631,10 +633,10 @@ def test_heavy_airframe_continuation_of_the_paper_names():
         ms = Rotorcraft(p.replace(ixx=p.ixx * k, iyy=p.iyy * k)).modes()
         return ms, sorted(m.real for m in ms if m.kind == "real")
 
-    ms, r = real_roots(2.4)
+    ms, r = real_roots(2.6)
     assert len(r) == 2 and ms["roll_subsidence"].share("roll") > 0.9 and ms["flap_regressive"].kind == "oscillatory"
     assert ms["flap_regressive"].imag < 2.0  # close to the real axis: about to split
-    _, r = real_roots(2.13)
+    _, r = real_roots(2.2)
     assert len(r) == 4
     ms, r = real_roots(2.05)
     assert len(r) == 2

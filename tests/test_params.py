@@ -100,7 +100,7 @@ def test_derivatives_mapping():
     assert all(np.all(m == 0) for m in zero.values())
     with pytest.raises(ValueError, match="did you mean"):
         v.derivatives("lock_numbr")
-    assert len(MATRIX_PARAMETERS) == v._all_derivatives[0].shape[0]
+    assert len(v.parameters) == v._all_derivatives[0].shape[0]
 
 
 def test_runtime_does_not_import_sympy():

@@ -475,10 +475,12 @@ def test_batched_min_gain_agrees_with_single_case_issue_15():
     import rpcsym
     from rpcsym.analysis.batch import critical_gains
 
-    p = rpcsym.bo105().replace(nu_zeta=3.87908, lag_structural_damping=0.011954, lock_number=1.487179,
+    from systems import uncoupled_bo105
+
+    p = uncoupled_bo105().replace(nu_zeta=3.87908, lag_structural_damping=0.011954, lock_number=1.487179,
                                ixx=184.69363, nu_theta=21.514632, hub_height=0.696905)
-    res = critical_gains(p, delay_s=[0.1])
-    single = rpcsym.stability_map(rpcsym.loop(rpcsym.Rotorcraft(p), rpcsym.pilot(1)))
+    res = critical_gains(p, delay_s=[0.1], model="residualized_uncoupled")
+    single = rpcsym.stability_map(rpcsym.loop(rpcsym.Rotorcraft(p, model="residualized_uncoupled"), rpcsym.pilot(1)))
     low = single.min_gain()
     assert res.min_gain[0] == pytest.approx(low.gain, rel=1e-9)
     assert res.min_freq_hz[0] == pytest.approx(low.freq_hz, rel=1e-6)
@@ -496,8 +498,10 @@ def test_grid_chosen_from_the_system_issue_15(changes, g_crit, f_hz):
     import rpcsym
     from rpcsym.analysis.batch import critical_gains
 
-    p = rpcsym.bo105().replace(**changes)
-    lp = rpcsym.loop(rpcsym.Rotorcraft(p), rpcsym.pilot(1))
+    from systems import uncoupled_bo105
+
+    p = uncoupled_bo105().replace(**changes)  # the cases were found on the uncoupled model
+    lp = rpcsym.loop(rpcsym.Rotorcraft(p, model="residualized_uncoupled"), rpcsym.pilot(1))
     cg = rpcsym.stability_map(lp).critical_gain(0.1)
     assert cg.gain == pytest.approx(g_crit, rel=1e-4) and cg.freq_hz == pytest.approx(f_hz, rel=1e-3)
     narrow = rpcsym.stability_map(lp, f_min_hz=0.1)

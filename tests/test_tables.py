@@ -16,14 +16,13 @@ from rpcsym.parameters.reference import table
 
 #: entries the model does not reach, with the residual measured on the calibrated data file
 KNOWN_MISSES = {
-    (3, "pitch_subsidence", "real"): "ours -4.23 vs -3.28 rad/s (+29 %): the paper's residualization slows the "
+    (3, "pitch_subsidence", "real"): "ours -4.38 vs -3.28 rad/s (+34 %): the paper's residualization slows the "
                                      "pitch subsidence by 24 %; our static pitch moments leave it unchanged",
-    (3, "flap_regressive", "freq"): "ours 1.236 vs 1.307 Hz (-5.4 %)",
-    (3, "lag_progressive", "damping"): "ours 0.68 % vs 1.20 % (-43 %)",
-    (3, "flap_progressive", "freq"): "ours 14.49 vs 14.04 Hz (+3.2 %): the paper's residualization lowers it 3.3 %, "
-                                     "ours 0.6 %",
-    (2, "lag_regressive", "damping"): "ours 3.32 % vs 4.27 % (-0.95 points)",
-    (2, "lag_progressive", "damping"): "ours 0.79 % vs 1.43 % (-45 %)",
+    (3, "flap_regressive", "freq"): "ours 1.248 vs 1.307 Hz (-4.5 %)",
+    (3, "lag_progressive", "damping"): "ours 0.77 % vs 1.20 % (-36 %)",
+    (3, "flap_progressive", "freq"): "ours 14.47 vs 14.04 Hz (+3.1 %): the paper's residualization lowers it 3.3 %, "
+                                     "ours 0.8 %",
+    (2, "lag_progressive", "damping"): "ours 0.98 % vs 1.43 % (-31 %)",
 }
 
 
@@ -106,9 +105,17 @@ def test_lag_damping_budget_directions():
 
 
 def test_seat_sign_sets_the_shape_of_the_boundary():
-    """Seat below the centre of mass: the minimum of the boundary at a few hundred ms; above: near zero."""
-    below = rpcsym.stability_map(rpcsym.loop(rpcsym.Rotorcraft(), rpcsym.pilot(1))).min_gain()
-    above = rpcsym.stability_map(rpcsym.loop(rpcsym.Rotorcraft(rpcsym.bo105().replace(seat_height=0.5)),
-                                             rpcsym.pilot(1))).min_gain()
+    """Seat below the centre of mass: the boundary rises toward zero delay and has its minimum at a few
+    hundred ms; above: the sign of H_YC flips, the same lag-mode branch moves half a period earlier, to a
+    negative delay, and the critical gain at zero delay is within a few per cent of the minimum (gain alone
+    destabilises; the next branch's minimum, half a period later, is the same value)."""
+    def shape(h):
+        smap = rpcsym.stability_map(rpcsym.loop(rpcsym.Rotorcraft(rpcsym.bo105().replace(seat_height=h)),
+                                                rpcsym.pilot(1)))
+        return smap.min_gain(), float(smap.critical_gain(0.0).gain)
+
+    (below, g0_below), (above, g0_above) = shape(-0.5), shape(0.5)
     assert 0.15 < below.delay_s < 0.35 and 1.5 < below.gain < 5
-    assert above.delay_s < 0.02
+    assert g0_below > 1.5 * below.gain
+    assert g0_above < 1.05 * above.gain
+    assert above.gain == pytest.approx(below.gain, rel=1e-6)  # |H_YC| is the same, only its sign flips
