@@ -325,7 +325,10 @@ def lag_mode(params, variant: Variant):
     from rpcsym.model.modes import modes_from_matrices
 
     M, C, K, _, _ = matrices(params, variant)
-    lam = complex(modes_from_matrices(M, C, K, params.omega).by_name("lag_regressive").eigenvalue)
+    mode = modes_from_matrices(M, C, K, params.omega).get_label("lag_regressive")
+    if mode is None:  # no root carries the paper's label (e.g. merged with a body mode)
+        return math.nan, math.nan
+    lam = complex(mode.eigenvalue)
     return abs(lam.imag) / 2 / np.pi, -lam.real / abs(lam)
 
 
@@ -477,7 +480,7 @@ CANDIDATES = (
     Variant("N0 nominal: R=1 flexure springs, flexure pitch theta0 + 0.0837 rad (data file)", **_N0),
     Variant("N1 nominal, rigid chain (Table 2 model, no refit)", residualize=False, **_N0),
     Variant("A0 uncoupled (residualized, displacement terms; the nominal before this study)"),
-    Variant("A1 uncoupled, rigid chain (no refit)", residualize=False),
+    Variant("A1 uncoupled, rigid chain, nominal data (no refit)", residualize=False),
     Variant("B1 flap-lag coupling R=1, model springs", coupling=1.0, springs="model"),
     Variant("B2 R=1, centre-hinge springs (Ormiston-Hodges)", coupling=1.0, springs="centre_hinge"),
     Variant("B3 R=1, flexure springs, collective pitch", coupling=1.0, springs="flexure"),

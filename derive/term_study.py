@@ -71,7 +71,7 @@ def table_residuals(params, matrices, residualized: bool) -> dict[str, float]:
     modes = modes_from_matrices(M, C, K, params.omega)
     out = {}
     for name, ref in table(residualized).items():
-        mode = modes.get(name)
+        mode = modes.get_label(name)  # the paper's label, as rpcsym.analysis.calibrate does
         lam = None if mode is None else complex(mode.eigenvalue)
         if ref.freq_hz is None:
             out[f"{name}.real"] = 10.0 if lam is None or lam.imag else (lam.real - ref.real) / abs(ref.real) / REAL_ROOT_TOL

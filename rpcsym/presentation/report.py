@@ -364,6 +364,34 @@ def _nominal_loop_lines(results) -> list[str]:
     return lines + [""]
 
 
+#: The added lag damper of study 15.10 whose effect on the boundary minimum docs/model.md sec. 17 measures.
+LAG_DAMPER: float = 2.7e-2
+
+
+def _lag_mechanism_lines(params: Params, model: str = "residualized") -> list[str]:
+    """The figures of the lag-mode mechanism (docs/model.md sec. 17) for the report's nominal loop."""
+    from rpcsym.analysis.mode_peak import mode_peak
+    from rpcsym.analysis.stability import stability_map
+    from rpcsym.model.rotorcraft import Rotorcraft
+
+    vehicle = Rotorcraft(params, model=model)
+    try:
+        peak = mode_peak(vehicle)
+    except (KeyError, ValueError) as exc:
+        return [f"- (no lag regressive peak measured: {exc})", ""]
+    smap = stability_map(_nominal_loop(params, model))
+    low = smap.min_gain()
+    g0 = float(smap.critical_gain(0.0).gain)
+    damped = stability_map(_nominal_loop(params.replace(lag_damping=params.lag_damping + LAG_DAMPER), model)).min_gain()
+    return [f"- lag regressive mode {peak.mode_freq_hz:.3f} Hz, {100 * peak.mode_damping:.2f} % damping; its peak in "
+            f"|H_YC| is {peak.peak_db:.1f} dB over the background (the paper: \"clearly visible\")",
+            f"- lowest point of the boundary G_Y = {low.gain:.3g} at {1e3 * low.delay_s:.0f} ms, {low.freq_hz:.2f} Hz "
+            f"(the paper: slightly above 1 at about 200 ms, on the lag regressive mode)",
+            f"- critical gain at zero delay {g0:.3g}, {g0 / low.gain:.2f} times the minimum",
+            f"- with a lag damper of {LAG_DAMPER:.3g} the minimum is {damped.gain:.3g} ({100 * (damped.gain / low.gain - 1):+.1f} %) "
+            f"at {1e3 * damped.delay_s:.0f} ms, {damped.freq_hz:.2f} Hz (the paper's remedy)", ""]
+
+
 # --------------------------------------------------------------------------------------------------------
 # Beyond the boundary: root counts, time simulations, sensitivities, Monte-Carlo (nominal loop, pilot 1)
 
@@ -743,6 +771,8 @@ def write_report(out: str | Path = "report", params: Params | None = None, optio
             bar.update()
 
         index += ["", "### The nominal loop (pilot 1, Eq. 6)", ""] + _nominal_loop_lines(all_results)
+        index += ["### Does the lag regressive mode drive the loop? (docs/model.md sec. 17)", ""]
+        index += _lag_mechanism_lines(params, options.model)
 
         bar.set_postfix_str("summary")
         save(summary_figure(all_results), out / "summary.png", dpi=options.dpi)
