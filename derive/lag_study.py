@@ -236,6 +236,8 @@ class Variant:
         Recompute beta0, theta0, inflow and profile drag by hover trim after the changes (e.g. precone).
     bounds : dict
         Calibration ranges that replace those of ``rpcsym.analysis.calibrate.CALIBRATED``.
+    seat : str
+        Seat output (option ``seat_output``): ``"roll+recoil"`` (the nominal) or ``"roll"``.
     """
 
     name: str
@@ -248,6 +250,7 @@ class Variant:
     changes: dict = field(default_factory=dict)
     retrim: bool = False
     bounds: dict = field(default_factory=dict)
+    seat: str = "roll+recoil"
 
 
 def flexure_springs(params, nr: tuple) -> tuple[float, float]:
@@ -297,9 +300,13 @@ def matrices(params, variant: Variant):
     """M, C, K, B, D of a variant (numeric blade sum)."""
     from rpcsym.generated import rigid
 
+    from rpcsym.generated import seat_roll_only
+
     M, C, K, B = numeric_blade_sum(params, variant.residualize, TERM_SETS[variant.terms],
                                    blade_stiffness=extra_stiffness(params, variant))
-    D = rigid.matrices(params.vector(rigid.PARAMETERS))[4]
+    # the output row depends on the seat option only (the same in every 6-DOF model with that option)
+    seat_model = rigid if variant.seat == "roll+recoil" else seat_roll_only
+    D = seat_model.matrices(params.vector(seat_model.PARAMETERS))[4]
     return M, C, K, B, D
 
 
@@ -479,8 +486,10 @@ _N0 = dict(coupling=1.0, springs="flexure", angle="data")  # the nominal model (
 CANDIDATES = (
     Variant("N0 nominal: R=1 flexure springs, flexure pitch theta0 + 0.0837 rad (data file)", **_N0),
     Variant("N1 nominal, rigid chain (Table 2 model, no refit)", residualize=False, **_N0),
-    Variant("A0 uncoupled (residualized, displacement terms; the nominal before this study)"),
-    Variant("A1 uncoupled, rigid chain, nominal data (no refit)", residualize=False),
+    Variant("N2 nominal with the seat output from the roll acceleration only", **_N0, seat="roll"),
+    Variant("A0 uncoupled, roll-only seat (the nominal before this study)", seat="roll"),
+    Variant("A1 uncoupled, roll-only seat, rigid chain, nominal data (no refit)", residualize=False, seat="roll"),
+    Variant("A2 uncoupled, seat with the recoil"),
     Variant("B1 flap-lag coupling R=1, model springs", coupling=1.0, springs="model"),
     Variant("B2 R=1, centre-hinge springs (Ormiston-Hodges)", coupling=1.0, springs="centre_hinge"),
     Variant("B3 R=1, flexure springs, collective pitch", coupling=1.0, springs="flexure"),

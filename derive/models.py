@@ -71,7 +71,7 @@ OPTIONS: Mapping[str, Option] = MappingProxyType({o.name: o for o in (
                            "aerodynamic_displacement", "lag_displacement"), "displacement", "assembly",
            "which parts of the moment about the feathering axis drive the residualized pitch "
            "(derive/residualize.py TERM_SETS)", applies={"pitch": ("residualized",)}),
-    Option("seat_output", ("roll", "roll+recoil"), "roll", "assembly",
+    Option("seat_output", ("roll", "roll+recoil"), "roll+recoil", "assembly",
            "roll: seat height x roll acceleration; roll+recoil: plus the airframe's lateral recoil from the "
            "rotor's in-plane centre-of-mass motion by momentum conservation (with airframe translation: the "
            "translation itself)", parameters={"roll+recoil": ("mass",)}),
@@ -105,29 +105,29 @@ class ModelSpec:
 
 #: The declared models, in generation order. ``rigid`` and ``residualized`` are the paper's Table 2 and
 #: Table 3 models. Every model has the structural flap-lag coupling of the pitched root flexure (option
-#: ``flap_lag_coupling``, default ``elastic``; docs/model.md sec. 16.6 and 17) unless it says otherwise;
-#: ``residualized_uncoupled`` is the Table 3 model without it (the nominal model before issue 11).
+#: ``flap_lag_coupling``, default ``elastic``) and the airframe recoil in the seat output (``seat_output``,
+#: default ``roll+recoil``) unless it says otherwise (docs/model.md sec. 16 and 17);
+#: ``residualized_uncoupled`` has neither (the nominal model before issue 11).
 MODELS: tuple[ModelSpec, ...] = (
     ModelSpec("rigid", "Table 2 model: rigid control chain, pitched root flexure, 6 DOF, uniform inflow, "
-              "seat = roll only",
+              "seat = roll + recoil",
               {"pitch": "rigid"}),
     ModelSpec("residualized", "Table 3 model (default): statically residualized blade pitch, displacement-"
-              "driven pitching moments, pitched root flexure, 6 DOF, uniform inflow, seat = roll only",
+              "driven pitching moments, pitched root flexure, 6 DOF, uniform inflow, seat = roll + recoil",
               {"pitch": "residualized"}),
     ModelSpec("residualized_full", "Table 3 model with every pitching-moment term (rates and accelerations "
               "too) in the residualized pitch", {"pitch": "residualized", "pitch_terms": "full"}),
-    ModelSpec("recoil", "Table 3 model; seat output with the airframe's lateral recoil from the rotor's "
-              "in-plane centre-of-mass motion", {"seat_output": "roll+recoil"}),
+    ModelSpec("seat_roll_only", "Table 3 model; seat output from the roll acceleration only (without the "
+              "airframe's lateral recoil from the rotor's in-plane centre-of-mass motion)", {"seat_output": "roll"}),
     ModelSpec("pitt_peters", "Table 3 model with Pitt-Peters dynamic inflow in hover (cyclic inflow states)",
               {"inflow": "pitt_peters"}),
     ModelSpec("translation", "Table 3 model with free lateral and longitudinal airframe translation (8 DOF); "
-              "the seat output includes the lateral translation", {"airframe": "roll_pitch_translation",
-                                                                   "seat_output": "roll+recoil"}),
+              "the seat output includes the lateral translation", {"airframe": "roll_pitch_translation"}),
     ModelSpec("detailed", "Table 3 model with translation, Pitt-Peters inflow and the seat recoil",
-              {"airframe": "roll_pitch_translation", "seat_output": "roll+recoil", "inflow": "pitt_peters"}),
+              {"airframe": "roll_pitch_translation", "inflow": "pitt_peters"}),
     ModelSpec("residualized_uncoupled", "Table 3 model without the structural flap-lag coupling of the root "
-              "flexure (flap and lag root springs uncoupled: the nominal model before docs/model.md sec. 17)",
-              {"pitch": "residualized", "flap_lag_coupling": "none"}),
+              "flexure and with the seat output from the roll acceleration only: the nominal model before "
+              "docs/model.md sec. 17", {"pitch": "residualized", "flap_lag_coupling": "none", "seat_output": "roll"}),
 )
 
 #: The model the runtime uses when none is named.

@@ -254,16 +254,19 @@ def test_no_link_followed_and_lock(tmp_path, spec_file):
 
 
 def test_seat_height_zero_is_rejected_in_a_batch(tmp_path):
+    """A seat at the centre of mass sees no roll acceleration: with the roll-only seat output H_nom vanishes
+    (with the recoil of the nominal output it does not, and the case is valid)."""
     from rpcsym.analysis.montecarlo import parse_spec, run_montecarlo
 
-    spec = parse_spec({"analysis": {"chunk_size": 5, "n_freq": 60, "delay_points": 3, "gain_points": 4},
+    spec = parse_spec({"model": "seat_roll_only",
+                       "analysis": {"chunk_size": 5, "n_freq": 60, "delay_points": 3, "gain_points": 4},
                        "parameters": {"seat_height": {"distribution": "fixed", "value": 0.0}}})
     res = run_montecarlo(spec, 5, workers=1)
     assert res.valid == 0 and res.rejected == 5 and res.min_gain.size == 0
 
 
 def test_warnings_held_back_before_one_line_errors(capsys):
-    rc, _, err = cli(capsys, "margin", "--set", "seat_height=0")
+    rc, _, err = cli(capsys, "margin", "--set", "seat_height=0", "--model", "seat_roll_only")
     assert_one_line_error(rc, err)
 
 

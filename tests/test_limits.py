@@ -112,11 +112,18 @@ def test_residualized_tends_to_rigid_for_stiff_chain():
 
 
 def test_seat_output_row():
+    """Roll-only seat: D = h_seat / R on the roll acceleration; an airframe infinitely heavier than the rotor
+    recoils by nothing, so the nominal output (with the recoil) tends to it."""
+    from rpcsym.generated import seat_roll_only
+
     p = rpcsym.bo105()
-    D = rigid.matrices(p.vector(rigid.PARAMETERS))[4]
+    D = seat_roll_only.matrices(p.vector(seat_roll_only.PARAMETERS))[4]
     expected = np.zeros((1, 6))
     expected[0, 4] = p.seat_height / p.radius
     np.testing.assert_allclose(D, expected, atol=1e-15)
+    heavy = p.replace(mass=1e12 * p.mass)
+    np.testing.assert_allclose(rigid.matrices(heavy.vector(rigid.PARAMETERS))[4], expected, atol=1e-14)
+    assert abs(rigid.matrices(p.vector(rigid.PARAMETERS))[4][0, 2]) > 0.05 * abs(expected[0, 4])
 
 
 def test_no_attitude_stiffness_in_hover():

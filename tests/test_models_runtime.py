@@ -43,7 +43,7 @@ def test_params_vector_by_name():
     names = ("omega", "nu_zeta", "radius")
     np.testing.assert_array_equal(p.vector(names), [p.omega, p.nu_zeta, p.radius])
     np.testing.assert_array_equal(p.vector(Rotorcraft().parameters)[:len(p.matrix_vector())], p.matrix_vector())
-    assert Rotorcraft().parameters[len(p.matrix_vector()):] == ("flexure_coupling", "flexure_flap_frequency",
+    assert Rotorcraft().parameters[len(p.matrix_vector()):] == ("mass", "flexure_coupling", "flexure_flap_frequency",
                                                               "flexure_lag_frequency", "flexure_pitch_offset")
     with pytest.raises(ValueError, match="did you mean 'nu_zeta'"):
         p.vector(["nu_zta"])
@@ -124,7 +124,7 @@ def test_cli_models_and_model_option(fake, capsys):
     assert doc["default"] == "residualized"
     got = {m["name"]: m for m in doc["models"]}
     assert got[fake]["states"] == list(fake_models.STATES) and got[fake]["cyclic"] == list(fake_models.CYCLIC)
-    assert got["rigid"]["options"]["pitch"] == "rigid" and len(got["residualized"]["parameters"]) == 29
+    assert got["rigid"]["options"]["pitch"] == "rigid" and len(got["residualized"]["parameters"]) == 30
     assert len(got["residualized_uncoupled"]["parameters"]) == 25
     rc, out, _ = run_cli(capsys, "models")
     assert rc == 0 and all(n in out for n in got)

@@ -507,7 +507,7 @@ def test_grid_chosen_from_the_system_issue_15(changes, g_crit, f_hz):
     narrow = rpcsym.stability_map(lp, f_min_hz=0.1)
     assert float(narrow.critical_gain(0.1).gain) > 10 * g_crit  # the old answer, and the map says it is bounded
     assert narrow.bounded_by_grid and not rpcsym.stability_map(lp).bounded_by_grid
-    res = critical_gains(p, delay_s=[0.1])
+    res = critical_gains(p, delay_s=[0.1], model="residualized_uncoupled")
     assert res.gain[0, 0] == pytest.approx(cg.gain, rel=1e-9)
     below = rpcsym.rightmost_roots(lp, 0.99 * cg.gain, 0.1, n=2).roots
     above = rpcsym.rightmost_roots(lp, 1.01 * cg.gain, 0.1, n=2).roots

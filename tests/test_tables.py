@@ -106,9 +106,9 @@ def test_lag_damping_budget_directions():
 
 def test_seat_sign_sets_the_shape_of_the_boundary():
     """Seat below the centre of mass: the boundary rises toward zero delay and has its minimum at a few
-    hundred ms; above: the sign of H_YC flips, the same lag-mode branch moves half a period earlier, to a
-    negative delay, and the critical gain at zero delay is within a few per cent of the minimum (gain alone
-    destabilises; the next branch's minimum, half a period later, is the same value)."""
+    hundred ms; above: the roll part of H_YC flips sign, the lag-mode branch moves about half a period
+    earlier, to a negative delay, and the critical gain at zero delay is within a few per cent of the minimum
+    (gain alone destabilises; the next branch's minimum lies about half a period later)."""
     def shape(h):
         smap = rpcsym.stability_map(rpcsym.loop(rpcsym.Rotorcraft(rpcsym.bo105().replace(seat_height=h)),
                                                 rpcsym.pilot(1)))
@@ -118,4 +118,4 @@ def test_seat_sign_sets_the_shape_of_the_boundary():
     assert 0.15 < below.delay_s < 0.35 and 1.5 < below.gain < 5
     assert g0_below > 1.5 * below.gain
     assert g0_above < 1.05 * above.gain
-    assert above.gain == pytest.approx(below.gain, rel=1e-6)  # |H_YC| is the same, only its sign flips
+    assert abs(above.delay_s - below.delay_s - 0.5 / below.freq_hz) < 0.05
