@@ -25,6 +25,7 @@ from systems import uncoupled_bo105  # noqa: E402
 P0 = apply_trim(rpcsym.bo105())
 #: the uncoupled model's data (R = 0): the geometry of the branch-jump, tie and peak-switch cases below
 PU = apply_trim(uncoupled_bo105())
+MU = "residualized_uncoupled"  # the model of PU
 #: Parameters at the lower end of their range: one-sided second-order differences.
 AT_LOWER_BOUND = {"lag_damping"}
 #: Parameters at the upper end of their range (the flexure coupling R = 1): one-sided, backward.
@@ -68,8 +69,8 @@ def floor(quantity, params, name):
     return 1e-4 * abs(quantity) / max(abs(params[name]), 1e-2)
 
 
-def loop_of(params, number=1):
-    return loop(rpcsym.Rotorcraft(params), pilot(number), cxy=params.cxy)
+def loop_of(params, number=1, model="residualized"):
+    return loop(rpcsym.Rotorcraft(params, model=model), pilot(number), cxy=params.cxy)
 
 
 # --- the trim --------------------------------------------------------------------------------
@@ -117,8 +118,8 @@ def test_response_derivative_gearing_closed_form():
 
 
 # --- critical gain at a fixed delay ----------------------------------------------------------
-def crit(p, delay, number=1):
-    return stability_map(loop_of(p, number)).critical_gain(delay)
+def crit(p, delay, number=1, model="residualized"):
+    return stability_map(loop_of(p, number, model)).critical_gain(delay)
 
 
 @pytest.mark.parametrize("delay, branch", [(0.1, 1.0), (0.3, 2.0)])
@@ -232,7 +233,7 @@ def test_lag_damper_raises_the_lag_regressive_damping():
 def test_branch_jump_detected():
     """Near 0.19 s the critical crossing jumps from 0.35 Hz (branch 1) to the lag branch (2, 2.26 Hz): the lag branch
     turns (a minimum of its delay) with a gain below G_crit, so a pair of crossings is born there."""
-    lp = loop_of(PU)
+    lp = loop_of(PU, model=MU)
 
     def tau_hat(w):  # branch 2 near 2.26 Hz: the principal value is the one in [0, 2 pi / w)
         return float(np.mod(np.angle(lp.response(1j * w)) - np.pi, 2 * np.pi) / w)
@@ -243,10 +244,10 @@ def test_branch_jump_detected():
     w_turn = scipy.optimize.brentq(stationary, 2 * np.pi * 2.255, 2 * np.pi * 2.275, xtol=1e-14)
     tau_b = tau_hat(w_turn)
     assert 0.190 < tau_b < 0.191
-    assert 1 / abs(lp.response(1j * w_turn)) < crit(PU, tau_b - 1e-6).gain  # the newborn pair is below G_crit
+    assert 1 / abs(lp.response(1j * w_turn)) < crit(PU, tau_b - 1e-6, model=MU).gain  # the newborn pair is below G_crit
 
     names = ["nu_zeta", "ixx", "g1c"]
-    g = gradient(PU, delay=tau_b, parameters=names, modes=False)
+    g = gradient(PU, delay=tau_b, parameters=names, modes=False, model=MU)
     assert g.critical["status"] == "branch_jump"
     assert "jumps" in g.critical["message"]
     assert all(math.isnan(v) for v in g.d_critical_gain.values())
@@ -254,27 +255,27 @@ def test_branch_jump_detected():
     # the finite difference across the jump is no derivative at all: G_crit is discontinuous in nu_zeta there
     x = PU.nu_zeta
     h = 1e-7 * x
-    up = crit(PU.replace(nu_zeta=x + h), tau_b)
-    dn = crit(PU.replace(nu_zeta=x - h), tau_b)
+    up = crit(PU.replace(nu_zeta=x + h), tau_b, model=MU)
+    dn = crit(PU.replace(nu_zeta=x - h), tau_b, model=MU)
     assert {up.branch, dn.branch} == {1.0, 2.0}
     assert abs(up.gain - dn.gain) > 0.1
     # short of the jump the derivative is returned (and it is right: see the finite-difference tests), with the
     # distance to the jump
-    before = gradient(PU, delay=tau_b - 1e-3, parameters=names, modes=False)
+    before = gradient(PU, delay=tau_b - 1e-3, parameters=names, modes=False, model=MU)
     assert before.critical["status"] == "ok" and before.critical["branch"] == 1.0
     assert before.critical["nearest_jump_s"] == pytest.approx(tau_b, rel=1e-6)  # an estimate, error O(1e-3^2)
-    num = fd(lambda p: crit(p, tau_b - 1e-3).gain, PU, "nu_zeta")
+    num = fd(lambda p: crit(p, tau_b - 1e-3, model=MU).gain, PU, "nu_zeta")
     assert_close(before.d_critical_gain["nu_zeta"], float(num), 0.0, "dG_crit/dnu_zeta short of the jump")
-    after = gradient(PU, delay=tau_b + 1e-3, parameters=names, modes=False)
+    after = gradient(PU, delay=tau_b + 1e-3, parameters=names, modes=False, model=MU)
     assert after.critical["status"] == "ok" and after.critical["branch"] == 2.0
-    num = fd(lambda p: crit(p, tau_b + 1e-3).gain, PU, "nu_zeta")
+    num = fd(lambda p: crit(p, tau_b + 1e-3, model=MU).gain, PU, "nu_zeta")
     assert_close(after.d_critical_gain["nu_zeta"], float(num), 0.0, "dG_crit/dnu_zeta past the jump")
 
 
 def test_branch_switch_tie_reported():
     """Near 0.65 s the critical crossing moves continuously from branch 2 (1.26 Hz) to branch 3 (2.23 Hz): at the
     tie G_crit has a kink; no derivative, the one-sided derivatives of both crossings instead."""
-    smap = stability_map(loop_of(PU))
+    smap = stability_map(loop_of(PU, model=MU))
 
     def gap(tau):
         c = smap.crossings(tau)
@@ -282,7 +283,7 @@ def test_branch_switch_tie_reported():
 
     tau = scipy.optimize.brentq(gap, 0.64, 0.66, xtol=1e-15)
     names = ["nu_zeta", "ixx"]
-    g = gradient(PU, delay=tau, parameters=names, modes=False)
+    g = gradient(PU, delay=tau, parameters=names, modes=False, model=MU)
     assert g.critical["status"] == "branch_switch" and "switches" in g.critical["message"]
     assert all(math.isnan(v) for v in g.d_critical_gain.values())
     comp = g.critical["competing"]
@@ -291,16 +292,16 @@ def test_branch_switch_tie_reported():
     # the other
     x = PU.nu_zeta
     h = 1e-7 * x
-    g0 = crit(PU, tau).gain
-    right = (crit(PU.replace(nu_zeta=x + h), tau).gain - g0) / h
-    left = (g0 - crit(PU.replace(nu_zeta=x - h), tau).gain) / h
+    g0 = crit(PU, tau, model=MU).gain
+    right = (crit(PU.replace(nu_zeta=x + h), tau, model=MU).gain - g0) / h
+    left = (g0 - crit(PU.replace(nu_zeta=x - h), tau, model=MU).gain) / h
     d = sorted(c["d_gain"]["nu_zeta"] for c in comp)
     assert abs(d[1] - d[0]) > 0.1 * abs(d[1])
     assert right == pytest.approx(d[0], rel=1e-4)
     assert left == pytest.approx(d[1], rel=1e-4)
     # off the tie, on either side, one derivative again
     for dt, branch in ((-1e-3, 2.0), (1e-3, 3.0)):
-        off = gradient(PU, delay=tau + dt, parameters=names, modes=False)
+        off = gradient(PU, delay=tau + dt, parameters=names, modes=False, model=MU)
         assert off.critical["status"] == "ok" and off.critical["branch"] == branch
 
 
@@ -308,7 +309,7 @@ def test_peak_switch_detected():
     """Two peaks of |H_nom| (1.90 and 2.19 Hz) of equal height: the lowest point of the map jumps between them."""
 
     def two_peaks(c):
-        lp = loop_of(PU.replace(lag_structural_damping=c))
+        lp = loop_of(PU.replace(lag_structural_damping=c), model=MU)
         smap = stability_map(lp)
         g, w = smap.gain, smap.omega
         out = []
@@ -323,7 +324,7 @@ def test_peak_switch_detected():
     c_tie = scipy.optimize.brentq(lambda c: math.log(two_peaks(c)[0] / two_peaks(c)[1]), PU.lag_structural_damping,
                                   0.03, xtol=1e-15)
     p = PU.replace(lag_structural_damping=c_tie)
-    g = gradient(p, parameters=["lag_structural_damping", "nu_zeta"], modes=False)
+    g = gradient(p, parameters=["lag_structural_damping", "nu_zeta"], modes=False, model=MU)
     assert g.min_gain["status"] == "peak_switch" and "jumps" in g.min_gain["message"]
     assert math.isnan(g.d_min_gain["lag_structural_damping"]) and math.isnan(g.d_min_delay["nu_zeta"])
     # the kink: the one-sided differences differ by far more than their error
@@ -332,7 +333,7 @@ def test_peak_switch_detected():
     left, right = (G[1] - G[0]) / h, (G[2] - G[1]) / h
     assert abs(left - right) > 0.1 * max(abs(left), abs(right))
     # away from the tie: a derivative again
-    assert gradient(PU, parameters=["nu_zeta"], modes=False).min_gain["status"] == "ok"
+    assert gradient(PU, parameters=["nu_zeta"], modes=False, model=MU).min_gain["status"] == "ok"
 
 
 def test_no_crossing_reported():

@@ -7,12 +7,15 @@ import rpcsym
 from rpcsym.analysis.mode_peak import mode_peak
 from systems import uncoupled_bo105
 
+UNCOUPLED = "residualized_uncoupled"  # the model of uncoupled_bo105 (roll-only seat)
+
 
 def test_issue_figures():
-    """2.5 dB on the uncoupled model (the figure issue 11 measured), 3.8 dB on the nominal pitched flexure."""
-    assert mode_peak(rpcsym.Rotorcraft(uncoupled_bo105())).peak_db == pytest.approx(2.5, abs=0.1)
+    """2.5 dB on the uncoupled model (the figure issue 11 measured), 4.8 dB on the nominal (pitched flexure,
+    seat with the recoil)."""
+    assert mode_peak(rpcsym.Rotorcraft(uncoupled_bo105(), model=UNCOUPLED)).peak_db == pytest.approx(2.5, abs=0.1)
     nominal = mode_peak(rpcsym.Rotorcraft())
-    assert nominal.peak_db == pytest.approx(3.8, abs=0.1)
+    assert nominal.peak_db == pytest.approx(4.8, abs=0.1)
     assert abs(nominal.peak_freq_hz - nominal.mode_freq_hz) < 0.1
 
 
@@ -20,7 +23,7 @@ def test_less_damping_a_clearer_peak():
     """The peak rises as the damping falls: about 15 dB at 0.2 % lag damping on the uncoupled model."""
     p = uncoupled_bo105()
     low = p.replace(lag_structural_damping=0.0058)
-    a, b = mode_peak(rpcsym.Rotorcraft(p)), mode_peak(rpcsym.Rotorcraft(low))
+    a, b = mode_peak(rpcsym.Rotorcraft(p, model=UNCOUPLED)), mode_peak(rpcsym.Rotorcraft(low, model=UNCOUPLED))
     assert 0.0 < b.mode_damping < 0.005 < a.mode_damping
     assert b.peak_db > a.peak_db + 10
 
