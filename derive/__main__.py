@@ -17,7 +17,7 @@ from . import models as declared
 from .assemble import _LOADS_CACHE, build
 from .blade import blade_loads
 from .codegen import (ROOT, entries_header, entries_section, generate_derivatives, generate_index,
-                      generate_matrices)
+                      generate_matrices, generate_native)
 
 PINNED_SYMPY = "1.14.0"
 
@@ -112,6 +112,7 @@ def derive_all(verbose: bool = True, jobs: int | None = None):
         models[name] = model
         timings[name] = tm
     files["generated/entries.md"] = "\n".join(lines) + "\n"
+    files["generated/_native.py"] = generate_native()
     files["generated/models.py"] = generate_index([models[n] for n in names], declared.DEFAULT)
     timings["total"] = {"loads stage": t_loads, "wall": time.perf_counter() - t0}
     return files, models, timings

@@ -15,6 +15,9 @@ For each declared model (``derive.models``) two modules are written:
   The same program is also printed as C99 (``_C_SOURCE``), compiled on first use where a C compiler exists
   and called through ctypes; without one the Python/numpy kernel runs.
 
+One more module is shared by all models: ``generated/_native.py`` (from ``templates/native.py.j2``), the
+loader that builds, caches and loads the compiled kernels.
+
 Printing goes through printer subclasses with deterministic ordering. Both modules take a batch of
 parameter sets ``p`` of shape (..., n_params). A readable dump of every closed-form entry is written to
 ``generated/entries.md``, and the index of the models to ``generated/models.py``.
@@ -432,6 +435,14 @@ def generate_derivatives(model: Model) -> str:
         n_doutputs=len(prog["dvalues"]),
     )
     return _render(ctx, "fused.py.j2")
+
+
+def generate_native() -> str:
+    """Source of ``generated/_native.py``: the one loader (build, cache, ctypes) of every compiled kernel."""
+    import sympy
+
+    return _render(dict(generator="derive/codegen.py", sympy_version=sympy.__version__,
+                        inputs_hash=inputs_hash()), "native.py.j2")
 
 
 def entries_header() -> list[str]:

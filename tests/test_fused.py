@@ -4,6 +4,7 @@ from __future__ import annotations
 import os
 import subprocess
 import sys
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -109,6 +110,37 @@ def test_without_a_compiler_the_python_kernel_runs(tmp_path):
     kernel, error = out.stdout.strip().split(" | ")
     assert kernel == "python"
     assert "no-such-cc" in error or "No such file" in error
+
+
+def test_one_shared_loader():
+    """The build/cache/ctypes code lives once, in generated/_native.py (checked in, equal to a fresh
+    generation); every model module has only its C source and calls the loader."""
+    pytest.importorskip("jinja2")
+    from derive.codegen import ROOT, generate_native
+
+    text = (ROOT / "generated" / "_native.py").read_text(encoding="utf-8")
+    assert generate_native() == text, "generated/_native.py differs from a fresh generation (run python -m derive)"
+    for name, (_, dmod) in MODULES.items():
+        source = Path(dmod.__file__).read_text(encoding="utf-8")
+        assert "_native.resolve(MODEL, _C_SOURCE" in source, name
+        for loader_only in ("import ctypes", "subprocess", "tempfile", "hashlib"):
+            assert loader_only not in source, f"{name}_derivatives.py still carries its own loader ({loader_only})"
+
+
+def test_loader_disabled_and_unwritable_cache(tmp_path, monkeypatch):
+    """RPCSYM_NATIVE=0 and a cache that cannot be created both give (None, reason), never an exception."""
+    from rpcsym.generated import _native
+
+    monkeypatch.setenv("RPCSYM_NATIVE", "off")
+    native, error = _native.resolve("rigid", rigid_derivatives._C_SOURCE, 25, rigid_derivatives._SIZE)
+    assert native is None and error == "RuntimeError: disabled by RPCSYM_NATIVE"
+    monkeypatch.setenv("RPCSYM_NATIVE", "1")
+    blocker = tmp_path / "file"
+    blocker.write_text("not a directory")
+    monkeypatch.setenv("RPCSYM_CACHE", str(blocker / "cache"))
+    monkeypatch.setenv("CC", sys.executable)  # exists, so the failure is the cache directory
+    native, error = _native.resolve("rigid", rigid_derivatives._C_SOURCE, 25, rigid_derivatives._SIZE)
+    assert native is None and error.startswith(("FileExistsError", "NotADirectoryError", "OSError"))
 
 
 @pytest.mark.slow
