@@ -1,9 +1,10 @@
-"""Schur-based frequency responses against python-control, dense solves and closed forms."""
+"""Modal- and Schur-based frequency responses against python-control, dense solves and closed forms."""
 import control
 import numpy as np
 import pytest
 
 import rpcsym
+from rpcsym.generated.models import MODELS as GENERATED
 from rpcsym.model.transfer import StateSpaceResponse, vehicle_response
 
 W = 2 * np.pi * np.geomspace(0.1, 20.0, 1000)  # rad/s
@@ -151,3 +152,51 @@ def test_derivative_closed_form_and_finite_difference():
     for f, df in ((hv, hv.derivative), (L.response, L.derivative), (pilot(2).response, pilot(2).derivative)):
         fd = (f(s + eps) - f(s - eps)) / (2 * eps)
         np.testing.assert_allclose(df(s), fd, rtol=1e-6, atol=1e-9 * np.abs(fd).max())
+
+
+def dense_derivative(A, B, C, s):
+    """``-C (sI - A)^-2 B`` by two dense solves per frequency, shape (p, m, nw)."""
+    n = A.shape[0]
+    M = s[:, None, None] * np.eye(n) - A
+    X = np.linalg.solve(M, np.linalg.solve(M, np.broadcast_to(B, (s.size,) + B.shape)))
+    return np.moveaxis(-C @ X, 0, -1)
+
+
+@pytest.mark.parametrize("model", sorted(GENERATED))
+def test_modal_form_equals_dense_solve_on_every_model(model):
+    """The BO105 models (12 to 20 states) take the modal form; it equals a dense solve per frequency to
+    1e-10 relative (values and dH/ds, on both evaluation paths: one broadcast for few frequencies, a loop over
+    the poles for many), and the forced Schur form to the same tolerance; so does the whole loop."""
+    from rpcsym.model.loops import loop
+    from rpcsym.model.pilot_models import pilot
+
+    vehicle = rpcsym.Rotorcraft(model=model)
+    A, B, C, D = vehicle.state_space()
+    h = StateSpaceResponse(A, B, C, D)
+    assert h.method == "modal"
+    schur = StateSpaceResponse(A, B, C, D, method="schur")
+    assert schur.method == "schur"
+    for s in (1j * W, 1j * W[::100] - 0.5):  # 1000 frequencies (pole loop), 10 off the axis (broadcast)
+        ref = dense_response(A, B, C, D, s)
+        np.testing.assert_allclose(h(s), ref, rtol=1e-10, atol=0, err_msg=model)
+        np.testing.assert_allclose(schur(s), ref, rtol=1e-10, atol=0, err_msg=model)
+        dref = dense_derivative(A, B, C, s)
+        np.testing.assert_allclose(h.derivative(s), dref, rtol=1e-9, atol=1e-12 * np.abs(dref).max(), err_msg=model)
+    L = loop(vehicle, pilot(1), cxy=0.3)
+    np.testing.assert_allclose(L.frequency_response(W), dense_response(*L.state_space(), 1j * W)[0, 0],
+                               rtol=1e-10, atol=0, err_msg=model)
+
+
+def test_nearly_defective_falls_back_to_schur():
+    """A Jordan block split by 1e-9: the eigenvectors are nearly parallel (condition ~1e9), the modal form
+    would lose about 9 digits; the Schur form is taken and matches the closed form."""
+    a, e = 2.0, 1e-9
+    A = np.array([[-a, 1.0], [0.0, -a - e]])
+    B = np.array([[0.0], [1.0]])
+    C = np.array([[1.0, 0.0]])
+    h = StateSpaceResponse(A, B, C)
+    assert h.method == "schur"
+    s = 1j * np.geomspace(0.1, 100, 400) - 0.1
+    np.testing.assert_allclose(h.siso(s), 1 / ((s + a) * (s + a + e)), rtol=1e-12)
+    with pytest.raises(ValueError, match="method"):
+        StateSpaceResponse(A, B, C, method="eig")

@@ -1,23 +1,37 @@
-"""Frequency responses of state-space systems by a complex Schur form, and the vehicle's H_YC, H_YS.
+"""Frequency responses of state-space systems (modal form, or a complex Schur form), and the vehicle's H_YC, H_YS.
 
-The transfer matrix ``H(s) = C (sI - A)^-1 B + D`` is evaluated as follows: once per system,
-``A = Z T Z^H`` (complex Schur form, ``T`` upper triangular, ``Z`` unitary), ``B~ = Z^H B``,
-``C~ = C Z``; then for all frequencies at once ``(sI - T) X = B~`` is solved by back-substitution,
-``X_i = (B~_i + sum_{j>i} T_ij X_j) / (s - T_ii)``, over the ``n`` states, each step a vector operation
-over the frequencies (in blocks of a few thousand), and ``H = C~ X + D``.
+The transfer matrix ``H(s) = C (sI - A)^-1 B + D`` is evaluated in one of two ways, chosen once per system:
 
-This is exact for any ``A`` (repeated or defective eigenvalues included), unlike a modal (partial
-fraction) evaluation, and it costs ``O(n^2)`` per frequency instead of the ``O(n^3)`` of a dense solve.
+* **modal form** where the eigenvectors are well conditioned: ``A = V diag(lambda) V^-1`` once, residues
+  ``R_i = (C V)_{:,i} (V^-1 B)_{i,:}``; then ``H(s) = sum_i R_i / (s - lambda_i) + D`` costs ``O(n)`` per
+  frequency (a vector operation over the frequencies per pole). Its error exceeds that of a backward-stable
+  solve by at most about the condition number ``kappa(V)`` of the eigenvector matrix, so it is used only
+  when ``kappa(V) <= MAX_MODAL_CONDITION`` (the BO105 models: 40-75);
+* **complex Schur form** otherwise (repeated, defective or nearly defective eigenvalues): ``A = Z T Z^H``
+  (``T`` upper triangular, ``Z`` unitary), ``B~ = Z^H B``, ``C~ = C Z``; for all frequencies at once
+  ``(sI - T) X = B~`` is solved by back-substitution, ``X_i = (B~_i + sum_{j>i} T_ij X_j) / (s - T_ii)``,
+  and ``H = C~ X + D``: exact for any ``A``, ``O(n^2)`` per frequency.
+
+Both cost less than the ``O(n^3)`` of a dense solve per frequency. ``StateSpaceResponse.method`` says
+which one a system uses.
 """
 from __future__ import annotations
 
 import numpy as np
 import scipy.linalg
 
-__all__ = ["StateSpaceResponse", "vehicle_response", "as_complex_frequencies"]
+__all__ = ["StateSpaceResponse", "vehicle_response", "as_complex_frequencies", "MAX_MODAL_CONDITION"]
 
 #: Frequencies per block of the back-substitution (keeps the working set of a 15-state system in cache).
 _CHUNK = 4096
+
+#: Largest condition number ``||V||_F ||V^-1||_F / n`` of the eigenvector matrix (unit columns) for which the
+#: modal form is used; above it (defective or nearly defective eigenvalues) the Schur form is.
+MAX_MODAL_CONDITION = 1e3
+
+#: Up to this many frequencies times poles, the modal sum is one broadcast (fewer numpy calls); above it, a
+#: loop over the poles on cache-sized blocks (less memory traffic).
+_BROADCAST = 4096
 
 
 def as_complex_frequencies(s, name: str = "s") -> np.ndarray:
@@ -40,8 +54,8 @@ def as_complex_frequencies(s, name: str = "s") -> np.ndarray:
 class StateSpaceResponse:
     """Evaluator of ``H(s) = C (sI - A)^-1 B + D`` at many complex frequencies.
 
-    The complex Schur form of ``A`` is computed once at construction; every call is a triangular
-    back-substitution vectorised over the frequencies.
+    The modal form of ``A`` (well-conditioned eigenvectors) or else its complex Schur form is computed once at
+    construction; every call is then vectorised over the frequencies (see the module docstring).
 
     Parameters
     ----------
@@ -53,6 +67,14 @@ class StateSpaceResponse:
         Output matrix.
     D : array_like, shape (p, m), optional
         Feedthrough (default zero).
+    method : {"auto", "schur"}
+        ``"auto"``: the modal form where the eigenvectors are well conditioned, else the Schur form;
+        ``"schur"``: the Schur form always.
+
+    Attributes
+    ----------
+    method : str
+        ``"modal"`` or ``"schur"`` (the evaluation in use).
 
     Raises
     ------
@@ -67,7 +89,9 @@ class StateSpaceResponse:
     0.5
     """
 
-    def __init__(self, A, B, C, D=None):
+    def __init__(self, A, B, C, D=None, method: str = "auto"):
+        if method not in ("auto", "schur"):
+            raise ValueError(f"method must be 'auto' or 'schur', got {method!r}")
         A = np.atleast_2d(np.asarray(A))
         B = np.asarray(B)
         C = np.asarray(C)
@@ -93,12 +117,18 @@ class StateSpaceResponse:
             if not np.all(np.isfinite(mat)):
                 raise ValueError(f"{name} has non-finite entries")
         self.A, self.B, self.C, self.D = A, B, C, D
+        self._D = D.astype(complex)
+        modal = _modal_form(A, B, C) if method == "auto" else None
+        if modal is not None:
+            self.method = "modal"
+            self._diag, self._R = modal
+            return
+        self.method = "schur"
         T, Z = scipy.linalg.schur(A.astype(complex), output="complex")
         self._T = T
         self._diag = np.diag(T).copy()
         self._Bt = Z.conj().T @ B
         self._Ct = C @ Z
-        self._D = D.astype(complex)
 
     @property
     def shape(self) -> tuple[int, int]:
@@ -107,7 +137,7 @@ class StateSpaceResponse:
 
     @property
     def poles(self) -> np.ndarray:
-        """Eigenvalues of ``A`` (diagonal of the Schur form)."""
+        """Eigenvalues of ``A`` (those of the modal form, or the diagonal of the Schur form)."""
         return self._diag.copy()
 
     def __call__(self, s) -> np.ndarray:
@@ -133,12 +163,44 @@ class StateSpaceResponse:
         s = as_complex_frequencies(s)
         flat = s.reshape(-1)
         p, m = self.shape
-        out = np.empty((p, m, flat.size), dtype=complex)
-        step = max(1, _CHUNK // m)
         with np.errstate(divide="ignore", invalid="ignore"):
+            if self.method == "modal":
+                return self._modal(flat, derivative).reshape(self.shape + s.shape)
+            out = np.empty((p, m, flat.size), dtype=complex)
+            step = max(1, _CHUNK // m)
             for start in range(0, flat.size, step):
                 out[:, :, start:start + step] = self._evaluate(flat[start:start + step], derivative)
         return out.reshape(self.shape + s.shape)
+
+    def _modal(self, s: np.ndarray, derivative: bool) -> np.ndarray:
+        """``sum_i R_i / (s - lambda_i) + D`` (or ``-sum_i R_i / (s - lambda_i)^2``), shape ``(p * m, s.size)``."""
+        lam, R = self._diag, self._R  # (n,), (p * m, n)
+        pm, k = R.shape[0], s.size
+        if k * lam.size <= _BROADCAST:  # few frequencies: one broadcast
+            t = 1.0 / (s[:, None] - lam)
+            if derivative:
+                t *= t
+            H = np.einsum("kn,pn->pk", t, R)  # no BLAS call (a threaded BLAS is slow on thin products)
+            return -H if derivative else H + self._D.reshape(pm, 1)
+        H = np.empty((pm, k), dtype=complex)
+        buf = np.empty(min(k, _CHUNK), dtype=complex)
+        for a in range(0, k, _CHUNK):
+            sa, h = s[a:a + _CHUNK], H[:, a:a + _CHUNK]
+            t = buf[:sa.size]
+            h[...] = 0.0 if derivative else self._D.reshape(pm, 1)
+            for i, li in enumerate(lam):
+                np.subtract(sa, li, out=t)
+                if pm == 1 and not derivative:
+                    np.divide(R[0, i], t, out=t)
+                    h[0] += t
+                    continue
+                np.divide(1.0, t, out=t)
+                if derivative:
+                    np.multiply(t, t, out=t)
+                    h -= R[:, i, None] * t
+                else:
+                    h += R[:, i, None] * t
+        return H
 
     def _solve(self, st: np.ndarray, R: np.ndarray) -> np.ndarray:
         """In place: ``R <- (sI - T)^-1 R``, column by column.
@@ -179,6 +241,23 @@ class StateSpaceResponse:
         if self.shape != (1, 1):
             raise ValueError(f"siso() needs a 1x1 system, this one is {self.shape[0]}x{self.shape[1]}")
         return self(s)[0, 0]
+
+
+def _modal_form(A: np.ndarray, B: np.ndarray, C: np.ndarray):
+    """``(poles, residues)`` of ``C (sI - A)^-1 B``, residues of shape ``(p * m, n)``; ``None`` where the
+    eigenvector matrix is too ill-conditioned (``> MAX_MODAL_CONDITION``) for the modal form."""
+    lam, V = np.linalg.eig(A)
+    try:
+        Vi = np.linalg.inv(V)
+    except np.linalg.LinAlgError:
+        return None
+    n = lam.size
+    kappa = np.linalg.norm(V) * np.linalg.norm(Vi) / n  # Frobenius; unit columns: ||V||_F = sqrt(n)
+    if not (np.isfinite(kappa) and kappa <= MAX_MODAL_CONDITION):
+        return None
+    Ct, Bt = C @ V, Vi @ B  # (p, n), (n, m)
+    R = (Ct[:, None, :] * Bt.T[None, :, :]).reshape(-1, n)
+    return lam, R
 
 
 def vehicle_response(vehicle, s) -> tuple[np.ndarray, np.ndarray]:
