@@ -43,7 +43,15 @@ MATRIX_NAMES = ("M", "C", "K", "B", "D")
 
 
 class ModelPrinter(LambdaPrinter):
-    """Prints sympy expressions as Python using the bare names sqrt, sin, cos bound in the function."""
+    """Prints sympy expressions as Python using the bare names sqrt, sin, cos bound in the function.
+
+    Integers are printed as float literals (``2.0*x``, ``1.0/x``): the same value (an int operand is converted
+    to the same double), but CPython's float-specialised arithmetic applies only when both operands are floats
+    (about twice as fast as a mixed int/float operation).
+    """
+
+    def _print_Integer(self, expr):
+        return f"{expr.p}.0"
 
     def _print_sin(self, expr):
         return f"sin({self._print(expr.args[0])})"
@@ -56,8 +64,40 @@ class ModelPrinter(LambdaPrinter):
         if exp == sp.Rational(1, 2):
             return f"sqrt({self._print(base)})"
         if exp == -sp.Rational(1, 2):
-            return f"(1/sqrt({self._print(base)}))"
+            return f"(1.0/sqrt({self._print(base)}))"
         return super()._print_Pow(expr, rational=rational)
+
+
+class _DerivativeTerms:
+    """Printing of the derivative part of the fused program (local partials, accumulation, derivative outputs),
+    shared by the Python and the C printer so that both run the same operations in the same order.
+
+    Not used for the matrices (their text, hence their values, stay those of ``matrices``). Two rewrites that
+    save operations: a sum starts with a positive term where it has one (``b - a``, not ``-a + b``: no
+    negation), and a small integer power of a symbol is a product (``x*x``, not a call of ``pow``).
+    """
+
+    def _print_Add(self, expr, order=None):
+        terms = list(self._as_ordered_terms(expr, order=order))
+        printed = [self._print(term) for term in terms]
+        first = next((i for i, s in enumerate(printed) if not s.startswith("-")), 0)
+        terms.insert(0, terms.pop(first))
+        return super()._print_Add(sp.Add(*terms, evaluate=False), order="none")
+
+    def _power_product(self, expr):
+        base, exp = expr.as_base_exp()
+        if base.is_Symbol and exp.is_Integer and 2 <= abs(int(exp)) <= 4:
+            prod = "*".join([self._print(base)] * abs(int(exp)))
+            return f"({prod})" if exp > 0 else f"(1.0/({prod}))"
+        return None
+
+
+class DerivativePrinter(_DerivativeTerms, ModelPrinter):
+    """Python printer of the derivative part of the fused program (see :class:`_DerivativeTerms`)."""
+
+    def _print_Pow(self, expr, rational=False):
+        prod = self._power_product(expr)
+        return prod if prod is not None else super()._print_Pow(expr, rational=rational)
 
 
 def inputs_hash() -> str:
@@ -225,6 +265,15 @@ class KernelPrinter(C99CodePrinter):
         return super()._print_Pow(expr)
 
 
+class DerivativeKernelPrinter(_DerivativeTerms, KernelPrinter):
+    """C99 printer of the derivative part of the fused program (the same operations as
+    :class:`DerivativePrinter`)."""
+
+    def _print_Pow(self, expr):
+        prod = self._power_product(expr)
+        return prod if prod is not None else super()._print_Pow(expr)
+
+
 def _local_partials(expr, dsupport):
     """Partial derivatives of one CSE expression with respect to its arguments that carry derivatives.
 
@@ -331,7 +380,9 @@ def _fused_program(model: Model):
         local.append(parts)
         if s is not None and parts:
             dsupport[s] = set().union(*(dsupport[a] for a, _ in parts))
-    flat = [g for parts in local for _, g in parts]
+    # a partial that contains a matrix intermediate's very expression (cos(beta0), radius**2, ...) uses its name
+    known = {e: s for s, e in repl}
+    flat = [g.xreplace(known) for parts in local for _, g in parts]
     prepl, preduced = sp.cse(flat, symbols=sp.numbered_symbols("y"), order="canonical")
     # the linearised graph: node -> {argument: coefficient}; non-atom coefficients get a name
     gnames = sp.numbered_symbols("g")
@@ -386,10 +437,29 @@ def _fused_program(model: Model):
                 dvalues=dvalues)
 
 
+def _pack_format(index, size: int) -> str:
+    """``struct`` format that writes the nonzero outputs (in the order of ``index``, increasing) straight into
+    the flat buffer of ``size`` doubles, zero pad bytes in the gaps."""
+    fmt, pos, run = ["="], 0, 0
+    for i in index:
+        if i != pos + run:
+            if run:
+                fmt.append(f"{run}d")
+            fmt.append(f"{8 * (i - pos - run)}x")
+            pos, run = i, 0
+        run += 1
+    if run:
+        fmt.append(f"{run}d")
+    if size > pos + run:
+        fmt.append(f"{8 * (size - pos - run)}x")
+    return "".join(fmt)
+
+
 def generate_derivatives(model: Model) -> str:
     """Source of ``generated/<model>_derivatives.py``: matrices and derivatives in one fused program."""
     prog = _fused_program(model)
     py, c = ModelPrinter(), KernelPrinter()
+    dpy, dc = DerivativePrinter(), DerivativeKernelPrinter()
     lines = lambda pairs, pr: [f"{pr.doprint(s)} = {pr.doprint(e)}" for s, e in pairs]  # noqa: E731
     names = model_parameters(model)
     n, q = len(names), len(model.states)
@@ -403,6 +473,7 @@ def generate_derivatives(model: Model) -> str:
               + [(f"d{m}", (n,) + _shape(model, m), ders[m]) for m in MATRIX_NAMES])
     layout = _flat_layout(groups)
     index = eval(layout["flat_index"])  # noqa: S307  (our own repr of a list of ints)
+    n_mat = len(prog["values"])  # the matrix entries come first in the flat layout
     ctx = _common_context(model)
     n_primal = _count_ops([e for _, e in prog["primal"]] + prog["values"])
     n_partials = _count_ops([e for _, e in prog["partials"]])
@@ -417,16 +488,18 @@ def generate_derivatives(model: Model) -> str:
                  f"(..., {n}, 1, {q})\n"
                  "    Axis -3 of the derivatives runs over PARAMETERS."),
         primal=lines(prog["primal"], py),
-        partials=lines(prog["partials"], py),
-        accum=lines(prog["accum"], py),
+        partials=lines(prog["partials"], dpy),
+        accum=lines(prog["accum"], dpy),
         flat_index=layout["flat_index"],
         flat_size=layout["flat_size"],
-        flat_values=[py.doprint(v) for v in layout["flat_values"]],
+        pack_format=repr(_pack_format(index, layout["flat_size"])),
+        flat_values=[(py if i < n_mat else dpy).doprint(v) for i, v in enumerate(layout["flat_values"])],
         views_repr=repr(tuple((start, stop, eval(shape)) for _, start, stop, shape in layout["views"])),  # noqa: S307
         return_tuple="M, C, K, B, D, dM, dC, dK, dB, dD",
         c_params=[c.doprint(P[name]) for name in names],
-        c_body=lines(prog["primal"] + prog["partials"] + prog["accum"], c),
-        c_stores=[(i, c.doprint(v)) for i, v in zip(index, layout["flat_values"])],
+        c_body=lines(prog["primal"], c) + lines(prog["partials"] + prog["accum"], dc),
+        c_stores=[(i, (c if k < n_mat else dc).doprint(v))
+                  for k, (i, v) in enumerate(zip(index, layout["flat_values"]))],
         n_ops=n_primal + n_partials + n_accum,
         n_ops_primal=n_primal,
         n_ops_partials=n_partials,
