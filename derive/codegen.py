@@ -354,6 +354,30 @@ def _live(lines, roots):
     return keep[::-1]
 
 
+def _inline_single_use(partials, accum, dvalues):
+    """Substitute every derivative-part assignment read exactly once into its reader (a value that lives only
+    as a temporary is cheaper in Python than a stored one; a negation folds into the reader's sum)."""
+    lines = list(partials) + list(accum)
+    uses = {}
+    for expr in [e for _, e in lines] + [d for *_, d in dvalues]:
+        for s in expr.free_symbols:
+            uses[s] = uses.get(s, 0) + 1
+    inline = {}
+    kept = []
+    for s, e in lines:
+        e = e.xreplace(inline) if inline else e
+        if uses.get(s, 0) == 1 and not (e.is_Mul and e.args[0].is_Number and any(a.is_Add for a in e.args)):
+            inline[s] = e
+        else:
+            kept.append((s, e))
+    n_partials = len({s for s, _ in partials} & {s for s, _ in kept})
+    kept_p = [(s, e) for s, e in kept if s in {s for s, _ in partials}]
+    kept_a = [(s, e) for s, e in kept if s not in {s for s, _ in partials}]
+    assert len(kept_p) == n_partials
+    dvalues = [(m, kij, d.xreplace(inline)) for m, kij, d in dvalues]
+    return kept_p, kept_a, dvalues
+
+
 def _fused_program(model: Model):
     """Matrices and all parameter derivatives as one straight-line program (forward accumulation).
 
@@ -431,6 +455,7 @@ def _fused_program(model: Model):
             for k, d in total(coeffs):
                 dvalues.append((name, (k, i, j), d))
     partials = _live(partials, [e for _, e in accum] + [d for *_, d in dvalues])
+    partials, accum, dvalues = _inline_single_use(partials, accum, dvalues)
     # outputs by matrix, in the order M, C, K, B, D and (k, i, j) within each
     dvalues.sort(key=lambda t: (MATRIX_NAMES.index(t[0]), t[1]))
     return dict(outs=outs, primal=list(repl), partials=partials, accum=accum, values=list(reduced),
