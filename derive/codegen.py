@@ -462,24 +462,6 @@ def _fused_program(model: Model):
                 dvalues=dvalues)
 
 
-def _pack_format(index, size: int) -> str:
-    """``struct`` format that writes the nonzero outputs (in the order of ``index``, increasing) straight into
-    the flat buffer of ``size`` doubles, zero pad bytes in the gaps."""
-    fmt, pos, run = ["="], 0, 0
-    for i in index:
-        if i != pos + run:
-            if run:
-                fmt.append(f"{run}d")
-            fmt.append(f"{8 * (i - pos - run)}x")
-            pos, run = i, 0
-        run += 1
-    if run:
-        fmt.append(f"{run}d")
-    if size > pos + run:
-        fmt.append(f"{8 * (size - pos - run)}x")
-    return "".join(fmt)
-
-
 def generate_derivatives(model: Model) -> str:
     """Source of ``generated/<model>_derivatives.py``: matrices and derivatives in one fused program."""
     prog = _fused_program(model)
@@ -517,7 +499,7 @@ def generate_derivatives(model: Model) -> str:
         accum=lines(prog["accum"], dpy),
         flat_index=layout["flat_index"],
         flat_size=layout["flat_size"],
-        pack_format=repr(_pack_format(index, layout["flat_size"])),
+        index_size=len(index),
         flat_values=[(py if i < n_mat else dpy).doprint(v) for i, v in enumerate(layout["flat_values"])],
         views_repr=repr(tuple((start, stop, eval(shape)) for _, start, stop, shape in layout["views"])),  # noqa: S307
         return_tuple="M, C, K, B, D, dM, dC, dK, dB, dD",
