@@ -20,6 +20,7 @@ from rpcsym.model.loops import loop
 from rpcsym.model.pilot_models import pilot
 from rpcsym.analysis.stability import stability_map
 from rpcsym.model.hover_trim import apply_trim
+from rpcsym.parameters.registry import SPEC_BY_NAME
 
 DELAY = 0.1  # s
 STEP = 1e-4  # relative step of the finite differences (absolute for a parameter at 0)
@@ -43,8 +44,11 @@ def finite_differences(params) -> dict[str, float]:
             p = params.replace(**{n: v})
             return boundary(apply_trim(p) if n in TRIM_PARAMETERS else p)
 
-        if n == "lag_damping":  # at the lower end of its range: one-sided, second order
+        spec = SPEC_BY_NAME[n]
+        if spec.lower is not None and x - h < spec.lower:  # at the lower end of its range: one-sided, second order
             out[n] = (-3 * at(x) + 4 * at(x + h) - at(x + 2 * h)) / (2 * h)
+        elif spec.upper is not None and x + h > spec.upper:  # at the upper end (flexure_coupling = 1): backward
+            out[n] = (3 * at(x) - 4 * at(x - h) + at(x - 2 * h)) / (2 * h)
         else:
             out[n] = (at(x + h) - at(x - h)) / (2 * h)
     return out
