@@ -89,6 +89,25 @@ def test_compiled_kernel_matches_python(variant):
             assert np.array_equal(a.reshape((8,) + a.shape[2:])[k], b)
 
 
+@pytest.mark.parametrize("kernel", ["python", "native"])
+def test_one_set_runs_on_python_floats_and_returns_fresh_writable_arrays(kernel):
+    """The scalar path of the Python kernel computes on plain Python floats (not numpy scalars), and every call
+    returns its own writable arrays (both kernels)."""
+    import math
+
+    if kernel == "native":
+        native_or_skip(rigid_derivatives)
+    p = parameter_sets(1, 5)[0]
+    values = rigid_derivatives._values(p.tolist(), math)
+    assert len(values) == rigid_derivatives._INDEX.size and all(type(v) is float for v in values)
+    (M, *_), (dM, *_) = rigid_derivatives.matrices_and_derivatives(p, kernel=kernel)
+    before = M.copy(), dM.copy()
+    M[...] = 0.0
+    dM[...] = 0.0
+    (M2, *_), (dM2, *_) = rigid_derivatives.matrices_and_derivatives(p, kernel=kernel)
+    assert np.array_equal(M2, before[0]) and np.array_equal(dM2, before[1])
+
+
 def test_bad_arguments():
     with pytest.raises(ValueError, match="expected 25 parameters"):
         rigid_derivatives.matrices_and_derivatives(np.zeros(3))
