@@ -109,7 +109,7 @@ def test_one_set_runs_on_python_floats_and_returns_fresh_writable_arrays(kernel)
 
 
 def test_bad_arguments():
-    with pytest.raises(ValueError, match="expected 25 parameters"):
+    with pytest.raises(ValueError, match=f"expected {len(rigid_derivatives.PARAMETERS)} parameters"):
         rigid_derivatives.matrices_and_derivatives(np.zeros(3))
     with pytest.raises(ValueError, match="kernel must be"):
         rigid_derivatives.matrices_and_derivatives(parameter_sets(1, 0)[0], kernel="fortran")
@@ -119,7 +119,7 @@ def test_without_a_compiler_the_python_kernel_runs(tmp_path):
     """A plain install: no compiler and an empty cache give the Python kernel (and say why)."""
     code = ("import numpy as np, rpcsym\n"
             "from rpcsym.generated import rigid_derivatives as d\n"
-            "p = rpcsym.bo105().matrix_vector()\n"
+            "p = rpcsym.bo105().vector(d.PARAMETERS)\n"
             "a = d.matrices_and_derivatives(p)\n"
             "b = d.matrices_and_derivatives(p, kernel='python')\n"
             "assert all(np.array_equal(x, y) for x, y in zip(a[0] + a[1], b[0] + b[1]))\n"
@@ -151,14 +151,14 @@ def test_loader_disabled_and_unwritable_cache(tmp_path, monkeypatch):
     from rpcsym.generated import _native
 
     monkeypatch.setenv("RPCSYM_NATIVE", "off")
-    native, error = _native.resolve("rigid", rigid_derivatives._C_SOURCE, 25, rigid_derivatives._SIZE)
+    native, error = _native.resolve("rigid", rigid_derivatives._C_SOURCE, len(rigid_derivatives.PARAMETERS), rigid_derivatives._SIZE)
     assert native is None and error == "RuntimeError: disabled by RPCSYM_NATIVE"
     monkeypatch.setenv("RPCSYM_NATIVE", "1")
     blocker = tmp_path / "file"
     blocker.write_text("not a directory")
     monkeypatch.setenv("RPCSYM_CACHE", str(blocker / "cache"))
     monkeypatch.setenv("CC", sys.executable)  # exists, so the failure is the cache directory
-    native, error = _native.resolve("rigid", rigid_derivatives._C_SOURCE, 25, rigid_derivatives._SIZE)
+    native, error = _native.resolve("rigid", rigid_derivatives._C_SOURCE, len(rigid_derivatives.PARAMETERS), rigid_derivatives._SIZE)
     assert native is None and error.startswith(("FileExistsError", "NotADirectoryError", "OSError"))
 
 
