@@ -173,6 +173,14 @@ def build(model, terms: str | None = None, verbose: bool = False) -> Model:
     if terms is not None:
         spec = declared.ModelSpec(spec.name, spec.description, {**spec.options, "pitch_terms": terms})
     options = spec.resolved()
+    if options.get("flap_hinge", "centre_spring") == "offset":
+        # the recoil first moment, the translating airframe's centre of mass and the flexure springs are
+        # written for the centre-spring blade; refuse rather than mix the two geometries
+        clash = [f"{k} = {options[k]}" for k, v in (("airframe", "roll_pitch"), ("seat_output", "roll"),
+                                                    ("flap_lag_coupling", "none")) if options[k] != v]
+        if clash:
+            raise ValueError(f"{spec.name}: flap_hinge = offset is implemented only with the default "
+                             f"airframe, seat_output and flap_lag_coupling, not {', '.join(clash)}")
     translate = options["airframe"] == "roll_pitch_translation"
     inflow = options["inflow"] == "pitt_peters"
     eqs, pitch = per_blade_equations(options)

@@ -25,8 +25,8 @@ import sympy as sp
 
 from . import kinematics as kin
 from .aero import linearised_section_forces, section_pitch
-from .symbols import (C_lag, K_beta, K_zeta, Omega, R, ax, ay, b, dtheta, e, eps, lam, m_line, nc, ns, psi, r,
-                      r0, t, xt, yt, z)
+from .symbols import (C_lag, C_lag_offset, K_beta, K_beta_offset, K_zeta, K_zeta_offset, Omega, R, ax, ay, b,
+                      dtheta, e, e_beta, eps, lam, m_line, nc, ns, psi, r, r0, t, xt, yt, z)
 
 #: coordinate name -> (value, rate, acceleration) plain symbols
 STATE_SYMBOLS = {
@@ -166,16 +166,30 @@ def blade_loads(options=None, verbose: bool = False) -> BladeLoads:
     dofs = DEFAULT_DOFS + (("xt", "yt") if translate else ())
     feather = kin.feathering_axis()
     shaft = kin.shaft_axis()
-    inner = _segment_loads(kin.inboard_segment(translate, inflow), (r0, e), (0, e), feather, shaft, dofs, inflow)
-    outer = _segment_loads(kin.outboard_segment(translate, inflow), (e, R), (e, R), feather, shaft, dofs, inflow)
+    offset = options.get("flap_hinge", "centre_spring") == "offset"
+    if offset:
+        # coincident flap and lag hinges at e_beta; the hub-fixed stub r < e_beta carries its mass (it moves
+        # with the airframe) but no lift (docs/model.md sec. 16.7)
+        inner = _segment_loads(kin.hub_fixed_segment(translate, inflow), (r0, e_beta), (0, 0), feather, shaft,
+                               dofs, inflow)
+        outer = _segment_loads(kin.offset_hinge_segment(e_beta, translate, inflow), (e_beta, R), (e_beta, R),
+                               feather, shaft, dofs, inflow)
+        springs = (K_beta_offset, K_zeta_offset, C_lag_offset)
+    else:
+        inner = _segment_loads(kin.inboard_segment(translate, inflow), (r0, e), (0, e), feather, shaft, dofs,
+                               inflow)
+        outer = _segment_loads(kin.outboard_segment(translate, inflow), (e, R), (e, R), feather, shaft, dofs,
+                               inflow)
+        springs = (K_beta, K_zeta, C_lag)
     lin = {k: inner[0][k] + outer[0][k] for k in inner[0]}
     parts = {k: {p: inner[2][k][p] + outer[2][k][p] for p in ("inertial", "aero")} for k in inner[2]}
     trim = {k: inner[1][k] + outer[1][k] for k in inner[1]}
     trim["yaw"] = sp.simplify(trim["yaw"])
     b0, b1, _ = STATE_SYMBOLS["b"]
     z0, z1, _ = STATE_SYMBOLS["z"]
-    lin["b"] += -K_beta * b0
-    lin["z"] += -K_zeta * z0 - C_lag * z1
+    k_b, k_z, c_z = springs
+    lin["b"] += -k_b * b0
+    lin["z"] += -k_z * z0 - c_z * z1
     if verbose:
         print(f"  blade loads derived in {time.perf_counter() - t_start:.1f} s")
     return BladeLoads(lin, trim, parts)

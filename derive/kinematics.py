@@ -13,6 +13,10 @@ Frames (all right-handed, see docs/model.md):
 The blade is a rigid line: a point at radius r lies at ``hub + R_flap r x`` inboard of the lag hinge and at
 ``hub + R_flap (e x + (r - e) R_lag x)`` outboard of it.
 
+Option ``flap_hinge = offset`` (docs/model.md sec. 16.7): flap and lag hinges coincide at ``e_beta =
+flap_hinge_offset R``; a point at r < e_beta is fixed to the hub (``hub + r x_S``), a point at r > e_beta lies
+at ``hub + e_beta x_S + R_flap (r - e_beta) R_lag x``.
+
 Option ``airframe = roll_pitch_translation``: the rotation point (the helicopter's centre of mass in trim)
 also translates by ``R (xt X + yt Y)`` in the inertial frame (xt, yt non-dimensional).
 """
@@ -123,6 +127,35 @@ def outboard_segment(translate: bool = False, hub_arm: bool = False) -> Segment:
     pos, rel = _segment(local, translate)
     frame = R_body * R_shaft * R_flap * R_lag
     return Segment(taylor(pos, 2), taylor(frame, 1), taylor(rel, 1), _hub_arm(local, hub_arm))
+
+
+def _shaft_segment(local_shaft, translate: bool = False):
+    """Position and arm for a point at ``hub + R_body R_shaft local_shaft`` (local in the shaft frame)."""
+    hub = R_body * (h_hub * Z)
+    rel = R_body * R_shaft * local_shaft
+    pos = hub + rel
+    if translate:
+        pos = pos + translation()
+    return pos, rel
+
+
+def hub_fixed_segment(translate: bool = False, hub_arm: bool = False) -> Segment:
+    """Option ``flap_hinge = offset``: points r < e_beta, inboard of the flap hinge, fixed to the hub."""
+    local = r * X
+    pos, rel = _shaft_segment(local, translate)
+    frame = R_body * R_shaft
+    return Segment(taylor(pos, 2), taylor(frame, 1), taylor(rel, 1),
+                   taylor(R_shaft * local, 1) if hub_arm else None)
+
+
+def offset_hinge_segment(e_beta, translate: bool = False, hub_arm: bool = False) -> Segment:
+    """Option ``flap_hinge = offset``: points r > e_beta, outboard of the coincident flap and lag hinges at
+    ``e_beta``: flap about -y_S at the hinge, then lag about the flapped normal."""
+    local = e_beta * X + R_flap * ((r - e_beta) * (R_lag * X))
+    pos, rel = _shaft_segment(local, translate)
+    frame = R_body * R_shaft * R_flap * R_lag
+    return Segment(taylor(pos, 2), taylor(frame, 1), taylor(rel, 1),
+                   taylor(R_shaft * local, 1) if hub_arm else None)
 
 
 def feathering_axis():

@@ -87,6 +87,11 @@ OPTIONS: Mapping[str, Option] = MappingProxyType({o.name: o for o in (
            "flexure outboard of the pitch bearing (share R turning with the trim pitch; derive/flexure.py)",
            parameters={"elastic": ("flexure_coupling", "flexure_flap_frequency", "flexure_lag_frequency",
                                    "flexure_pitch_offset")}),
+    Option("flap_hinge", ("centre_spring", "offset"), "centre_spring", "loads",
+           "centre_spring: flap about the rotor centre with the root spring that gives nu_beta; offset: "
+           "equivalent flap hinge at flap_hinge_offset R with the lag hinge coincident, the root springs "
+           "that give nu_beta and nu_zeta for the blade outboard of it, lift from the hinge outward "
+           "(docs/model.md sec. 16.7)", parameters={"offset": ("flap_hinge_offset",)}),
 )})
 
 
@@ -125,6 +130,9 @@ MODELS: tuple[ModelSpec, ...] = (
     ModelSpec("residualized_flexure", "Table 3 model with the structural flap-lag coupling of the pitched "
               "root flexure (issue 11 candidate; docs/model.md sec. 17)",
               {"pitch": "residualized", "flap_lag_coupling": "elastic"}),
+    ModelSpec("residualized_offset_hinge", "Table 3 model with an equivalent flap hinge offset (coincident "
+              "flap and lag hinges at flap_hinge_offset R) instead of the centre spring (docs/model.md sec. "
+              "16.7)", {"pitch": "residualized", "flap_hinge": "offset"}),
 )
 
 #: The model the runtime uses when none is named.

@@ -57,6 +57,7 @@ nu_beta_flex = P["flexure_flap_frequency"]
 nu_zeta_flex = P["flexure_lag_frequency"]
 theta_flex_offset = P["flexure_pitch_offset"]
 sigma = P["solidity"]
+e_beta_hat = P["flap_hinge_offset"]
 
 # ---- derived quantities (expressions of the parameters) ------------------------------------------
 #: lag hinge offset (m)
@@ -78,8 +79,18 @@ S_beta = m_line * (R**2 - r0**2) / 2
 #: root springs from the rotating frequencies (zero coning, no aerodynamics)
 K_beta = I_beta * Omega**2 * (nu_beta**2 - 1)
 K_zeta = Omega**2 * (nu_zeta**2 * I_zeta - e * S_zeta)
+#: option flap_hinge = offset (docs/model.md sec. 16.7): coincident flap and lag hinges at e_beta (m); first
+#: and second mass moments of the blade outboard of the hinge about it (uniform blade from r0 <= e_beta), and
+#: the root springs that give the rotating frequencies nu_beta and nu_zeta (zero coning, no aerodynamics):
+#: flap I_h (nu_beta^2 - 1 - e_beta S_h / I_h) Omega^2, lag I_h (nu_zeta^2 - e_beta S_h / I_h) Omega^2
+e_beta = e_beta_hat * R
+S_hinge = m_line * (R - e_beta) ** 2 / 2
+I_hinge = m_line * (R - e_beta) ** 3 / 3
+K_beta_offset = Omega**2 * ((nu_beta**2 - 1) * I_hinge - e_beta * S_hinge)
+K_zeta_offset = Omega**2 * (nu_zeta**2 * I_hinge - e_beta * S_hinge)
 #: viscous lag damping coefficients (N m s/rad): added damper and structural damping
 C_lag = lag_damping * I_beta * Omega + 2 * zeta_s * nu_zeta * I_zeta * Omega
+C_lag_offset = lag_damping * I_beta * Omega + 2 * zeta_s * nu_zeta * I_hinge * Omega
 #: torsion + control-chain stiffness (N m/rad)
 K_theta = I_theta * Omega**2 * nu_theta**2
 

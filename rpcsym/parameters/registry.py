@@ -143,6 +143,8 @@ SPECS: tuple[ParameterSpec, ...] = (
        "the flap-lag coupling)", 0.0, 5.0, lower_open=True, role="model"),
     _s("flexure_pitch_offset", "rad", "pitch of the flexure's principal axes at zero collective (built-in); "
        "the flexure pitch is theta0 plus this", -0.5, 0.5, role="model"),
+    _s("flap_hinge_offset", "-", "equivalent flap hinge offset e_beta/R of the flap_hinge = offset models "
+       "(coincident flap and lag hinges; the blade mass must start inboard of it)", 0.0, 0.5, role="model"),
     # --- parameters that do not enter the matrices ---
     _s("ct_sigma", "-", "blade loading C_T / sigma (drives beta0, theta0, inflow, profile_drag via trim)",
        0.0, 0.2, lower_open=True, role="trim_input"),

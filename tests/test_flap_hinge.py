@@ -1,0 +1,113 @@
+"""Option ``flap_hinge = offset`` (docs/model.md sec. 16.7), on the generated code, plus the closed-form root
+spring of the derivation.
+
+The offset model has coincident flap and lag hinges at e_beta = flap_hinge_offset R, a hub-fixed stub inboard
+of them (mass, no lift) and root springs that give the rotating frequencies nu_beta, nu_zeta.
+"""
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+import rpcsym
+from modal import first_order, matrices
+from rpcsym.generated.models import DEFAULT, MODELS
+
+OFFSET = tuple(n for n in MODELS if MODELS[n]["options"].get("flap_hinge") == "offset")
+
+
+def test_an_offset_model_is_declared():
+    assert OFFSET == ("residualized_offset_hinge",)
+    assert "flap_hinge_offset" in MODELS[OFFSET[0]]["parameters"]
+    assert rpcsym.bo105().flap_hinge_offset == pytest.approx(0.152)
+
+
+def uniform_from_centre(**changes):
+    """The nominal data with the blade mass uniform from the rotor centre (r0 = 0: I_beta = m_b R^2 / 3)."""
+    p = rpcsym.bo105()
+    return p.replace(blade_flap_inertia=p.blade_mass * p.radius**2 / 3, **changes)
+
+
+@pytest.mark.parametrize("name", OFFSET)
+@pytest.mark.parametrize("changes", [{}, {"beta0": 0.06, "lock_number": 7.0}])
+def test_zero_offset_is_the_centre_spring_model(name, changes):
+    """e_beta -> 0 (and the lag hinge, coincident with it, at the centre in the reference) with the mass from
+    the rotor centre: the centre-spring model of the same other options."""
+    p = uniform_from_centre(**changes)
+    got = matrices(name, p.replace(flap_hinge_offset=0.0))
+    ref = matrices(DEFAULT, p.replace(lag_hinge_offset=0.0))
+    for a, b, label in zip(got, ref, "MCKBD"):
+        np.testing.assert_allclose(a, b, rtol=1e-12, atol=1e-12, err_msg=label)
+    # and a finite offset does change the flap block
+    far = matrices(name, p.replace(flap_hinge_offset=0.152))
+    assert np.abs(far[1][:2, :2] - got[1][:2, :2]).max() > 1e-2
+
+
+def held_blade_roots(name, p):
+    """Per-rev frequencies of the rotor block (airframe held: its rows and columns dropped)."""
+    M, C, K, _, _ = matrices(name, p)
+    M, C, K = M[:4, :4], C[:4, :4], K[:4, :4]
+    lam = np.linalg.eigvals(first_order(M, C, K))
+    return np.sort(np.abs(lam.imag))
+
+
+@pytest.mark.parametrize("name", OFFSET)
+@pytest.mark.parametrize("offset", [0.05, 0.152, 0.3])
+@pytest.mark.parametrize("nu", [(1.117, 0.633), (1.3, 1.4)])
+def test_held_body_roots_at_the_rotating_frequencies(name, offset, nu):
+    """No coning, no aerodynamics, no damping, airframe held: the cyclic flap roots sit at |1 - nu_beta| and
+    1 + nu_beta per rev, the lag roots at |1 - nu_zeta| and 1 + nu_zeta, for any hinge offset."""
+    p = rpcsym.bo105().replace(lock_number=0.0, lag_damping=0.0, lag_structural_damping=0.0, beta0=0.0,
+                               flap_hinge_offset=offset, nu_beta=nu[0], nu_zeta=nu[1])
+    got = held_blade_roots(name, p)
+    want = np.sort(np.repeat([abs(1 - nu[0]), 1 + nu[0], abs(1 - nu[1]), 1 + nu[1]], 2))
+    np.testing.assert_allclose(got, want, rtol=1e-10, atol=1e-10)
+
+
+@pytest.mark.parametrize("name", OFFSET)
+@pytest.mark.parametrize("offset", [0.0, 0.152, 0.3])
+@pytest.mark.parametrize("lock", [3.0, 8.0])
+def test_aerodynamic_flap_damping_integral_from_the_hinge(name, offset, lock):
+    """Zero pitch, inflow, drag and coning: the rotating-frame flap damping of the blade outboard of the hinge
+    is (rho a c Omega / 2) int_e^R r (r - e)^2 dr over I_h Omega, per rev (gamma/8 at e = 0); the multiblade
+    flap block carries it on its diagonal, C/M, and the Coriolis 2 off it."""
+    p = uniform_from_centre(lock_number=lock, theta0=0.0, twist=0.0, inflow=0.0, profile_drag=0.0, beta0=0.0,
+                            flap_hinge_offset=offset)
+    M, C, K, _, _ = matrices(name, p)
+    R, e = p.radius, offset * p.radius
+    I_beta = p.blade_flap_inertia
+    I_h = p.blade_mass / R * (R - e) ** 3 / 3
+    rho_a_c = lock * I_beta / R**4
+    damping = rho_a_c / 2 * ((R - e) ** 4 / 4 + e * (R - e) ** 3 / 3) / I_h
+    assert damping == pytest.approx(lock / 8 if offset == 0 else damping)
+    for i in (0, 1):
+        assert C[i, i] / M[i, i] == pytest.approx(damping, rel=1e-12)
+    assert C[0, 1] / M[0, 0] == pytest.approx(2.0, rel=1e-12)
+    assert C[1, 0] / M[0, 0] == pytest.approx(-2.0, rel=1e-12)
+    # flap inertia of the hinged part only: M = I_h / I_beta
+    assert M[0, 0] == pytest.approx(I_h / I_beta, rel=1e-12)
+
+
+def test_root_spring_closed_form():
+    """The derivation's flap spring: zero for the articulated uniform blade whose frequency is the classical
+    nu_beta^2 = 1 + (3/2) (e/R) / (1 - e/R), the centre spring I_beta Omega^2 (nu_beta^2 - 1) at e = 0, and
+    the lag spring zero at nu_zeta^2 = (3/2) (e/R) / (1 - e/R)."""
+    sp = pytest.importorskip("sympy")
+    from derive import symbols as s
+
+    radius = sp.Rational(491, 100)
+    uniform = {s.I_beta: s.m_b * radius**2 / 3, s.R: radius}  # r0 = 0
+    eh = sp.Rational(152, 1000)
+    art = {**uniform, s.e_beta_hat: eh, s.nu_beta: sp.sqrt(1 + sp.Rational(3, 2) * eh / (1 - eh)),
+           s.nu_zeta: sp.sqrt(sp.Rational(3, 2) * eh / (1 - eh))}
+    assert sp.simplify(s.K_beta_offset.subs(art)) == 0
+    assert sp.simplify(s.K_zeta_offset.subs(art)) == 0
+    assert sp.simplify((s.K_beta_offset - s.K_beta).subs({**uniform, s.e_beta_hat: 0})) == 0
+
+
+def test_unsupported_combinations_refused():
+    pytest.importorskip("sympy")
+    from derive import assemble
+
+    with pytest.raises(ValueError, match="flap_hinge = offset is implemented only"):
+        assemble.build({"flap_hinge": "offset", "seat_output": "roll+recoil"})
