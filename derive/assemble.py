@@ -21,8 +21,8 @@ from . import models as declared
 from .blade import STATE_SYMBOLS, blade_loads
 from .flexure import pitch_change_stiffness
 from .multiblade import MBC_SYMBOLS, average_over_azimuth, cyclic_substitution
-from .residualize import residualized_pitch, rigid_pitch
-from .symbols import (I_beta, I_xx, I_yy, INPUT_SYMBOLS, N_b, Omega, R, dtheta, psi)
+from .residualize import driving_moment, residualized_pitch, rigid_pitch
+from .symbols import (I_beta, I_xx, I_yy, INPUT_SYMBOLS, K_theta, N_b, OFFSET_COMPOSITES, Omega, R, dtheta, psi)
 
 #: generalised-coordinate symbols of the 6-DOF model, in order: (value, rate, acceleration)
 Q_SYMBOLS = (MBC_SYMBOLS["beta_1c"], MBC_SYMBOLS["beta_1s"], MBC_SYMBOLS["zeta_1c"], MBC_SYMBOLS["zeta_1s"],
@@ -85,11 +85,14 @@ def loads(options=None):
     return _LOADS_CACHE[key]
 
 
-def per_blade_equations(options, terms: str | None = None):
+def per_blade_equations(options, terms: str | None = None, pitch_denominator: dict | None = None):
     """Per-blade generalised forces with the pitch perturbation substituted (rotating frame).
 
-    ``options`` is a resolved option dict, or for compatibility ``"rigid"``/``"residualized"``.
+    ``options`` is a resolved option dict, or for compatibility ``"rigid"``/``"residualized"``. With
+    ``flap_hinge = offset`` the result is in the plain symbols of ``derive.symbols.OFFSET_COMPOSITES`` and, for
+    a residualized pitch, :data:`PITCH_DENOMINATOR_INVERSE`, whose value is written to ``pitch_denominator``.
     """
+    pitch_denominator = {} if pitch_denominator is None else pitch_denominator
     if isinstance(options, str):
         if options not in VARIANTS:
             raise ValueError(f"variant must be one of {VARIANTS}")
@@ -99,10 +102,35 @@ def per_blade_equations(options, terms: str | None = None):
     lin = L.linear
     if options["pitch"] == "rigid":
         pitch = rigid_pitch()
+    elif options.get("flap_hinge", "centre_spring") == "offset":
+        # the offset blade is derived in plain symbols (derive/blade.py); its pitch relation's denominator
+        # K_theta - Q_tt (no azimuth, no state: checked) is one more plain symbol, so the rows stay polynomials
+        # in the expansions of the assembly; build() puts it back (pitch_denominator)
+        q_q, q_tt = driving_moment(lin["theta"], options["pitch_terms"], L.parts["theta"])
+        q_tt = _azimuth_free(q_tt)
+        pitch = (K_theta * rigid_pitch() + q_q) * PITCH_DENOMINATOR_INVERSE
+        pitch_denominator[PITCH_DENOMINATOR_INVERSE] = 1 / (K_theta - q_tt)
     else:
         pitch = residualized_pitch(lin["theta"], options["pitch_terms"], L.parts["theta"])
     keys = [k for k in lin if k != "theta"]
     return {k: lin[k].xreplace({dtheta: pitch}) for k in keys}, pitch
+
+
+#: option flap_hinge = offset: a plain symbol for 1 / (K_theta - Q_tt) of the residualized pitch
+PITCH_DENOMINATOR_INVERSE = sp.Symbol("pitch_denominator_inverse", real=True)
+
+
+def _azimuth_free(expr):
+    """``expr`` (a polynomial in cos psi, sin psi) at psi = 0, after checking exactly that it does not depend on
+    psi (its difference from that value vanishes modulo cos^2 + sin^2 - 1) nor on a state."""
+    if expr.free_symbols & {s for v in STATE_SYMBOLS.values() for s in v}:
+        raise AssertionError("the pitch self-coupling Q_tt depends on a state")
+    c, s = sp.Dummy("c"), sp.Dummy("s")
+    value = expr.xreplace({psi: 0})
+    diff = sp.expand((expr - value).xreplace({sp.cos(psi): c, sp.sin(psi): s}))
+    if psi in diff.free_symbols or (diff != 0 and sp.reduced(diff, [c**2 + s**2 - 1], c, s)[1] != 0):
+        raise AssertionError("the pitch self-coupling Q_tt depends on the azimuth")
+    return value
 
 
 def _row_coefficients(expr, q_symbols):
@@ -183,7 +211,8 @@ def build(model, terms: str | None = None, verbose: bool = False) -> Model:
                              f"airframe, seat_output and flap_lag_coupling, not {', '.join(clash)}")
     translate = options["airframe"] == "roll_pitch_translation"
     inflow = options["inflow"] == "pitt_peters"
-    eqs, pitch = per_blade_equations(options)
+    pitch_denominator: dict = {}
+    eqs, pitch = per_blade_equations(options, pitch_denominator=pitch_denominator)
     q_symbols = list(Q_SYMBOLS)
     states = ["beta_1c", "beta_1s", "zeta_1c", "zeta_1s", "alpha_x", "alpha_y"]
     if translate:
@@ -250,6 +279,11 @@ def build(model, terms: str | None = None, verbose: bool = False) -> Model:
             B[i, j] = bb[j] / scale
     simplify = lambda x: sp.factor_terms(sp.expand(x))  # noqa: E731
     M, C, K, B = (mat.applyfunc(simplify) for mat in (M, C, K, B))
+    if options.get("flap_hinge", "centre_spring") == "offset":
+        # the offset blade was derived in plain symbols for its composites (derive/blade.py): put them back,
+        # unexpanded (the per-blade equations in ``per_blade`` keep the plain symbols)
+        back = pitch_denominator if options["pitch"] == "residualized" else {}
+        M, C, K, B = (mat.xreplace(back).xreplace(OFFSET_COMPOSITES) for mat in (M, C, K, B))
     if options.get("flap_lag_coupling", "none") == "elastic":
         # structural flap-lag coupling of the pitched flexure (derive/flexure.py): a per-blade spring matrix
         # dk on (b, z), internal to blade and hub. Its multiblade projection is exact and closed-form: the

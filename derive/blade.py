@@ -25,8 +25,9 @@ import sympy as sp
 
 from . import kinematics as kin
 from .aero import linearised_section_forces, section_pitch
-from .symbols import (C_lag, C_lag_offset, K_beta, K_beta_offset, K_zeta, K_zeta_offset, Omega, R, ax, ay, b,
-                      dtheta, e, e_beta, eps, lam, m_line, nc, ns, psi, r, r0, t, xt, yt, z)
+from .symbols import (C_lag, C_lag_offset_plain, K_beta, K_beta_offset_plain, K_zeta, K_zeta_offset_plain, Omega,
+                      R, ax, ay, b, beta0, dtheta, e, eps, hinge_e, hinge_I, hinge_L, hinge_m, hinge_S, lam, m_line, nc,
+                      ns, psi, r, r0, stub_J, t, xt, yt, z)
 
 #: coordinate name -> (value, rate, acceleration) plain symbols
 STATE_SYMBOLS = {
@@ -66,6 +67,83 @@ def integrate_radially(expr, lower, upper):
     return total
 
 
+def _split_power(term, x):
+    """``(coefficient, k)`` with ``term = coefficient * x**k`` for one term of an expanded sum (k an integer;
+    the coefficient may still contain ``x`` inside other functions: the callers check)."""
+    k, rest = 0, []
+    for factor in sp.Mul.make_args(term):
+        if factor == x:
+            k += 1
+        elif factor.is_Pow and factor.base == x and factor.exp.is_Integer:
+            k += int(factor.exp)
+        else:
+            rest.append(factor)
+    return sp.Mul(*rest), k
+
+
+def reduced_sin_powers(expr, angles=(psi, beta0)):
+    """The terms of an expanded trigonometric polynomial in ``angles`` with sin(a)^k (k >= 2) written as
+    sin(a)^(k mod 2) (1 - cos(a)^2)^(k // 2): a canonical form with fewer terms."""
+    terms = list(sp.Add.make_args(expr))
+    for angle in angles:
+        sin, cos = sp.sin(angle), sp.cos(angle)
+        out = []
+        for term in terms:
+            coeff, k = _split_power(term, sin)
+            if k >= 2:
+                head = coeff * sin ** (k % 2)
+                out.extend(head * piece for piece in sp.Add.make_args(sp.expand((1 - cos**2) ** (k // 2))))
+            else:
+                out.append(term)
+        terms = out
+    return terms
+
+
+def moment_integral(expr, variable, moments):
+    """Integral of a polynomial in ``variable`` as a combination of named moments: ``variable**n`` -> ``moments(n)``.
+
+    Used by option ``flap_hinge = offset``: the integrals over the blade become plain symbols (the moments of
+    :data:`derive.symbols.OFFSET_COMPOSITES`) instead of expanded powers of the limits.
+    """
+    terms = []
+    for term in sp.Add.make_args(sp.expand(expr)):
+        coeff, n = _split_power(term, variable)
+        if variable in coeff.free_symbols or n < 0:
+            raise AssertionError(f"not a polynomial in {variable}: {term}")
+        terms.append(coeff * moments(n))
+    # like terms combine in the sum; then the powers of the sines are reduced (fewer terms downstream)
+    return sp.Add(*reduced_sin_powers(sp.Add(*terms)))
+
+
+#: local radial coordinate outboard of the offset hinge, s = r - e_beta (option flap_hinge = offset)
+_s = sp.Symbol("s_hinge", real=True, nonnegative=True)
+
+
+def _mass_moment(moments, n: int):
+    if n > 2:
+        raise AssertionError(f"inertial integrand of degree {n} > 2 in the radius")
+    return moments[n]
+
+
+def _offset_integrals():
+    """(inertial, aerodynamic) integrals of the offset blade's segments, in the plain symbols of
+    :data:`derive.symbols.OFFSET_COMPOSITES`: the hub-fixed stub int_r0^e_beta m' r^n dr = stub_J[n] (no lift);
+    outboard of the hinge, in the distance s = r - e_beta from the hinge, int_0^L m' s^n ds = (m_h, S_h, I_h)[n]
+    and int_0^L s^n ds = L^(n+1)/(n+1)."""
+    def stub_mass(x):
+        return moment_integral(x, r, lambda n: _mass_moment(stub_J, n))
+
+    def hinge_mass(x):
+        if r in x.free_symbols:
+            raise AssertionError("the hinged segment's integrand depends on r, not on the distance from the hinge")
+        return moment_integral(x, _s, lambda n: _mass_moment((hinge_m, hinge_S, hinge_I), n))
+
+    def hinge_aero(x):
+        return moment_integral(x, _s, lambda n: hinge_L ** (n + 1) / (n + 1))
+
+    return (stub_mass, lambda x: sp.Integer(0)), (hinge_mass, hinge_aero)
+
+
 def _dot(u, v):
     return sp.expand((u.T * v)[0, 0])
 
@@ -97,8 +175,22 @@ class BladeLoads:
 
 
 def _segment_loads(seg: kin.Segment, mass_limits, aero_limits, feather, shaft, dofs=DEFAULT_DOFS,
-                   inflow: bool = False):
-    """Zeroth- and first-order generalised forces contributed by one radial segment."""
+                   inflow: bool = False, integrals=None, radius=r):
+    """Zeroth- and first-order generalised forces contributed by one radial segment.
+
+    ``integrals``: optional pair of functions (inertial, aerodynamic) that integrate an integrand over the
+    segment (the inertial one without the mass per length); default: ``integrate_radially`` between
+    ``mass_limits`` and ``aero_limits``. ``radius``: the section's radius in the segment's radial variable
+    (for the twist).
+    """
+    if integrals is None:
+        def mass_int(x):
+            return integrate_radially(m_line * x, *mass_limits)
+
+        def aero_int(x):
+            return integrate_radially(x, *aero_limits)
+    else:
+        mass_int, aero_int = integrals
     p0, p1, p2 = seg.position
     v0, v1 = p0.diff(t), p1.diff(t)
     a0, a1 = v0.diff(t), v1.diff(t)
@@ -116,7 +208,7 @@ def _segment_loads(seg: kin.Segment, mass_limits, aero_limits, feather, shaft, d
     wb1 = F0.T * w1 + F1.T * w0
     u_t = (-wb0[1], -wb1[1])
     u_p = (-wb0[2], -wb1[2])
-    (fy0, fz0), (fy1, fz1) = linearised_section_forces(u_t, u_p, (section_pitch(r), dtheta))
+    (fy0, fz0), (fy1, fz1) = linearised_section_forces(u_t, u_p, (section_pitch(radius), dtheta))
     yb0, zb0 = F0[:, 1], F0[:, 2]
     yb1, zb1 = F1[:, 1], F1[:, 2]
     f0 = yb0 * fy0 + zb0 * fz0
@@ -126,17 +218,15 @@ def _segment_loads(seg: kin.Segment, mass_limits, aero_limits, feather, shaft, d
     jac["theta"] = (_cross(feather[0], arm0), _cross(feather[0], arm1) + _cross(feather[1], arm0))
     lin, trim, parts = {}, {}, {}
     # steady aerodynamic moment of the blade about the shaft axis (rotor torque share)
-    trim["yaw"] = integrate_radially(to_plain(_dot(f0, _cross(shaft[0], arm0))), *aero_limits)
+    trim["yaw"] = aero_int(to_plain(_dot(f0, _cross(shaft[0], arm0))))
     for name, (j1, j2) in jac.items():
         inertial_lin = -(_dot(a1, j1) + _dot(a0, j2))
         inertial_trim = -_dot(a0, j1)
         aero_lin = _dot(f1, j1) + _dot(f0, j2)
         aero_trim = _dot(f0, j1)
-        parts[name] = {"inertial": integrate_radially(m_line * to_plain(inertial_lin), *mass_limits),
-                       "aero": integrate_radially(to_plain(aero_lin), *aero_limits)}
+        parts[name] = {"inertial": mass_int(to_plain(inertial_lin)), "aero": aero_int(to_plain(aero_lin))}
         lin[name] = parts[name]["inertial"] + parts[name]["aero"]
-        trim[name] = (integrate_radially(m_line * to_plain(inertial_trim), *mass_limits)
-                      + integrate_radially(to_plain(aero_trim), *aero_limits))
+        trim[name] = mass_int(to_plain(inertial_trim)) + aero_int(to_plain(aero_trim))
     if inflow:
         # Pitt-Peters forcing: force along the shaft axis times the inflow shapes 1, x/R, y/R (hub frame)
         fz0 = _dot(shaft[0], f0)
@@ -145,8 +235,8 @@ def _segment_loads(seg: kin.Segment, mass_limits, aero_limits, feather, shaft, d
         shapes = {"tau_0": (sp.Integer(1), sp.Integer(0)), "tau_c": (h0[0] / R, h1[0] / R),
                   "tau_s": (h0[1] / R, h1[1] / R)}
         for name, (phi0, phi1) in shapes.items():
-            lin[name] = integrate_radially(to_plain(sp.expand(fz1 * phi0 + fz0 * phi1)), *aero_limits)
-            trim[name] = integrate_radially(to_plain(sp.expand(fz0 * phi0)), *aero_limits)
+            lin[name] = aero_int(to_plain(sp.expand(fz1 * phi0 + fz0 * phi1)))
+            trim[name] = aero_int(to_plain(sp.expand(fz0 * phi0)))
     return lin, trim, parts
 
 
@@ -169,12 +259,14 @@ def blade_loads(options=None, verbose: bool = False) -> BladeLoads:
     offset = options.get("flap_hinge", "centre_spring") == "offset"
     if offset:
         # coincident flap and lag hinges at e_beta; the hub-fixed stub r < e_beta carries its mass (it moves
-        # with the airframe) but no lift (docs/model.md sec. 16.7)
-        inner = _segment_loads(kin.hub_fixed_segment(translate, inflow), (r0, e_beta), (0, 0), feather, shaft,
-                               dofs, inflow)
-        outer = _segment_loads(kin.offset_hinge_segment(e_beta, translate, inflow), (e_beta, R), (e_beta, R),
-                               feather, shaft, dofs, inflow)
-        springs = (K_beta_offset, K_zeta_offset, C_lag_offset)
+        # with the airframe) but no lift (docs/model.md sec. 16.7). The loads are in the plain symbols of
+        # derive.symbols.OFFSET_COMPOSITES (hinge offset, moments), which derive.assemble replaces at the end.
+        stub, hinged = _offset_integrals()
+        inner = _segment_loads(kin.hub_fixed_segment(translate, inflow), None, None, feather, shaft, dofs, inflow,
+                               integrals=stub)
+        outer = _segment_loads(kin.offset_hinge_segment(hinge_e, translate, inflow, along=_s), None, None, feather,
+                               shaft, dofs, inflow, integrals=hinged, radius=hinge_e + _s)
+        springs = (K_beta_offset_plain, K_zeta_offset_plain, C_lag_offset_plain)
     else:
         inner = _segment_loads(kin.inboard_segment(translate, inflow), (r0, e), (0, e), feather, shaft, dofs,
                                inflow)
@@ -184,7 +276,8 @@ def blade_loads(options=None, verbose: bool = False) -> BladeLoads:
     lin = {k: inner[0][k] + outer[0][k] for k in inner[0]}
     parts = {k: {p: inner[2][k][p] + outer[2][k][p] for p in ("inertial", "aero")} for k in inner[2]}
     trim = {k: inner[1][k] + outer[1][k] for k in inner[1]}
-    trim["yaw"] = sp.simplify(trim["yaw"])
+    # (the offset blade's plain-symbol form is not simplified: it is expanded and collected where it is used)
+    trim["yaw"] = trim["yaw"] if offset else sp.simplify(trim["yaw"])
     b0, b1, _ = STATE_SYMBOLS["b"]
     z0, z1, _ = STATE_SYMBOLS["z"]
     k_b, k_z, c_z = springs

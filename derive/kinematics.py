@@ -148,10 +148,14 @@ def hub_fixed_segment(translate: bool = False, hub_arm: bool = False) -> Segment
                    taylor(R_shaft * local, 1) if hub_arm else None)
 
 
-def offset_hinge_segment(e_beta, translate: bool = False, hub_arm: bool = False) -> Segment:
+def offset_hinge_segment(e_beta, translate: bool = False, hub_arm: bool = False, along=None) -> Segment:
     """Option ``flap_hinge = offset``: points r > e_beta, outboard of the coincident flap and lag hinges at
-    ``e_beta``: flap about -y_S at the hinge, then lag about the flapped normal."""
-    local = e_beta * X + R_flap * ((r - e_beta) * (R_lag * X))
+    ``e_beta``: flap about -y_S at the hinge, then lag about the flapped normal.
+
+    ``along``: the point's distance from the hinge, ``r - e_beta`` by default (derive.blade passes a symbol
+    for it, so the expansions are polynomials in it)."""
+    along = r - e_beta if along is None else along
+    local = e_beta * X + R_flap * (along * (R_lag * X))
     pos, rel = _shaft_segment(local, translate)
     frame = R_body * R_shaft * R_flap * R_lag
     return Segment(taylor(pos, 2), taylor(frame, 1), taylor(rel, 1),

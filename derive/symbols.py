@@ -88,9 +88,21 @@ S_hinge = m_line * (R - e_beta) ** 2 / 2
 I_hinge = m_line * (R - e_beta) ** 3 / 3
 K_beta_offset = Omega**2 * ((nu_beta**2 - 1) * I_hinge - e_beta * S_hinge)
 K_zeta_offset = Omega**2 * (nu_zeta**2 * I_hinge - e_beta * S_hinge)
+#: the same, during the derivation of the offset blade (derive/blade.py): plain symbols stand for the composites
+#: (the hinge offset, the hinged length R - e_beta, the mass, first and second moments of the hinged part about
+#: the hinge, and the moments int_r0^e_beta m' r^n dr of the hub-fixed stub about the rotor centre), so the
+#: expansions of the derivation stay small; derive.assemble puts the composites back (OFFSET_COMPOSITES)
+hinge_e, hinge_L, hinge_m, hinge_S, hinge_I = sp.symbols("hinge_e hinge_L hinge_m hinge_S hinge_I", real=True)
+stub_J = sp.symbols("stub_J0 stub_J1 stub_J2", real=True)
+OFFSET_COMPOSITES = {hinge_e: e_beta, hinge_L: R - e_beta, hinge_m: m_line * (R - e_beta), hinge_S: S_hinge,
+                     hinge_I: I_hinge,
+                     **{j: m_line * (e_beta ** (n + 1) - r0 ** (n + 1)) / (n + 1) for n, j in enumerate(stub_J)}}
+K_beta_offset_plain = Omega**2 * ((nu_beta**2 - 1) * hinge_I - hinge_e * hinge_S)
+K_zeta_offset_plain = Omega**2 * (nu_zeta**2 * hinge_I - hinge_e * hinge_S)
 #: viscous lag damping coefficients (N m s/rad): added damper and structural damping
 C_lag = lag_damping * I_beta * Omega + 2 * zeta_s * nu_zeta * I_zeta * Omega
 C_lag_offset = lag_damping * I_beta * Omega + 2 * zeta_s * nu_zeta * I_hinge * Omega
+C_lag_offset_plain = lag_damping * I_beta * Omega + 2 * zeta_s * nu_zeta * hinge_I * Omega
 #: torsion + control-chain stiffness (N m/rad)
 K_theta = I_theta * Omega**2 * nu_theta**2
 
