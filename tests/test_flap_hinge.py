@@ -111,3 +111,44 @@ def test_unsupported_combinations_refused():
 
     with pytest.raises(ValueError, match="flap_hinge = offset is implemented only"):
         assemble.build({"flap_hinge": "offset", "seat_output": "roll+recoil"})
+
+
+def test_equals_the_direct_radial_integration():
+    """The fast derivation (plain symbols for e_beta and the mass moments, integrals per power of the distance
+    from the hinge) gives the matrices of the direct radial integration with the composites expanded (branch
+    i10b, stored in tests/data at the nominal data and three random sets with offsets 0.05, 0.2, 0.3)."""
+    import json
+    from pathlib import Path
+
+    from modal import module
+
+    ref = json.loads((Path(__file__).parent / "data" / "offset_hinge_i10b.json").read_text())
+    mod = module("residualized_offset_hinge")
+    assert tuple(ref["parameters"]) == mod.PARAMETERS
+    got = mod.matrices(np.array(ref["sets"]))
+    for g, label in zip(got, "MCKBD"):
+        want = np.array(ref[label])
+        scale = np.abs(want).max(axis=(-2, -1), keepdims=True)
+        assert (np.abs(g - want) <= 1e-12 * np.maximum(np.abs(want), 1e-3 * scale)).all(), label
+
+
+def test_moment_integral_and_sine_reduction():
+    """The two helpers of the fast offset derivation, against sympy's own integral and identity."""
+    sp = pytest.importorskip("sympy")
+    from derive.blade import moment_integral, reduced_sin_powers
+    from derive.symbols import beta0, psi
+
+    s, L, a = sp.symbols("s L a", positive=True)
+    poly = 3 * a * s**3 - s * sp.cos(psi) + a**2 + 7 * s**2 * sp.sin(psi) ** 3
+    got = moment_integral(poly, s, lambda n: L ** (n + 1) / (n + 1))
+    assert sp.Add(*reduced_sin_powers(sp.expand(got - sp.integrate(poly, (s, 0, L))))) == 0
+    with pytest.raises(AssertionError, match="not a polynomial"):
+        moment_integral(sp.sqrt(s) + s, s, lambda n: L)
+    trig = sp.expand(a * sp.sin(psi) ** 5 * sp.cos(beta0) + sp.sin(beta0) ** 2 * sp.sin(psi) ** 2 + sp.cos(beta0) ** 2)
+    reduced = sp.Add(*reduced_sin_powers(trig))
+    for term in sp.Add.make_args(sp.expand(reduced)):  # sin(angle)^1 at most
+        powers = term.as_powers_dict()
+        assert powers.get(sp.sin(psi), 0) <= 1 and powers.get(sp.sin(beta0), 0) <= 1, term
+    assert any(sp.sin(psi) ** 2 in t.atoms(sp.Pow) for t in sp.Add.make_args(trig))
+    for x, y in ((0.3, 0.1), (1.7, -0.4)):
+        assert float((reduced - trig).subs({psi: x, beta0: y, a: 1.3})) == pytest.approx(0, abs=1e-14)
