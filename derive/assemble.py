@@ -204,11 +204,11 @@ def build(model, terms: str | None = None, verbose: bool = False) -> Model:
     if options.get("flap_hinge", "centre_spring") == "offset":
         # the recoil first moment, the translating airframe's centre of mass and the flexure springs are
         # written for the centre-spring blade; refuse rather than mix the two geometries
-        clash = [f"{k} = {options[k]}" for k, v in (("airframe", "roll_pitch"), ("seat_output", "roll"),
-                                                    ("flap_lag_coupling", "none")) if options[k] != v]
+        clash = [f"{k} = {options[k]}" for k, v in (("airframe", "roll_pitch"), ("seat_output", "roll"))
+                 if options[k] != v]
         if clash:
             raise ValueError(f"{spec.name}: flap_hinge = offset is implemented only with the default "
-                             f"airframe, seat_output and flap_lag_coupling, not {', '.join(clash)}")
+                             f"airframe and seat_output, not {', '.join(clash)}")
     translate = options["airframe"] == "roll_pitch_translation"
     inflow = options["inflow"] == "pitt_peters"
     pitch_denominator: dict = {}
@@ -291,7 +291,13 @@ def build(model, terms: str | None = None, verbose: bool = False) -> Model:
         # (N_b/2) dk on the (cos, cos) and (sin, sin) pairs, i.e. dk / (I_beta Omega^2) after the row scaling.
         # It is added here, not to the per-blade equations, to keep its rational form out of their
         # expansion (tests/test_lag_study.py checks it against a numeric blade sum).
-        dk = pitch_change_stiffness() / (I_beta * Omega**2)
+        if options.get("flap_hinge", "centre_spring") == "offset":
+            # the flexure at the coincident hinges: springs from the hinged blade's inertia about them
+            from .symbols import I_hinge
+
+            dk = pitch_change_stiffness(I_hinge, I_hinge) / (I_beta * Omega**2)
+        else:
+            dk = pitch_change_stiffness() / (I_beta * Omega**2)
         rows = (("beta_1c", "beta_1s"), ("zeta_1c", "zeta_1s"))
         for a, b_ in ((0, 0), (0, 1), (1, 0), (1, 1)):
             for harmonic in (0, 1):

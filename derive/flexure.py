@@ -22,6 +22,9 @@ internal to blade and hub: no airframe row changes, and the moment about the fea
 residualized pitch) is unchanged. Neglected: the perturbation of the flexure rotation by the pitch
 perturbation itself (steady flexure bending moment times delta theta, a flap-lag-torsion term).
 R = 0 or theta = 0 add exactly nothing.
+
+With ``flap_hinge = offset`` (docs/model.md sec. 16.7) the flexure sits at the coincident hinges and its springs
+come from the hinged blade's inertia ``I_h`` about the hinge for both flap and lag.
 """
 from __future__ import annotations
 
@@ -32,9 +35,13 @@ from .symbols import I_beta, I_zeta, Omega, R_flex, nu_beta_flex, nu_zeta_flex, 
 __all__ = ["flexure_springs", "coupled_stiffness", "pitch_change_stiffness"]
 
 
-def flexure_springs():
-    """Flap and lag flexure springs (N m/rad) from the non-rotating frequencies of the flexure."""
-    return nu_beta_flex**2 * I_beta * Omega**2, nu_zeta_flex**2 * I_zeta * Omega**2
+def flexure_springs(flap_inertia=I_beta, lag_inertia=I_zeta):
+    """Flap and lag flexure springs (N m/rad) from the non-rotating frequencies of the flexure.
+
+    ``flap_inertia``, ``lag_inertia``: the blade's inertias about its flap and lag hinges (the centre-spring
+    blade's ``I_beta``, ``I_zeta`` by default; option ``flap_hinge = offset``: ``I_h`` for both).
+    """
+    return nu_beta_flex**2 * flap_inertia * Omega**2, nu_zeta_flex**2 * lag_inertia * Omega**2
 
 
 def coupled_stiffness(k_b, k_z, theta, coupling):
@@ -46,13 +53,13 @@ def coupled_stiffness(k_b, k_z, theta, coupling):
                       [-coupling * d * s * c / delta, (k_z - coupling * d * s**2) / delta]])
 
 
-def pitch_change_stiffness():
+def pitch_change_stiffness(flap_inertia=I_beta, lag_inertia=I_zeta):
     """``K(theta) - K(0)``: the springs the option adds to the flap and lag rows of every blade (N m/rad).
 
     Every entry is R times an expression finite at R = 0, and vanishes with sin(theta): R = 0 or a zero
-    flexure pitch add nothing.
+    flexure pitch add nothing. The inertias: see :func:`flexure_springs`.
     """
-    k_b, k_z = flexure_springs()
+    k_b, k_z = flexure_springs(flap_inertia, lag_inertia)
     d = k_z - k_b
     theta = theta0 + theta_flex_offset
     s, c = sp.sin(theta), sp.cos(theta)

@@ -133,6 +133,9 @@ MODELS: tuple[ModelSpec, ...] = (
     ModelSpec("residualized_offset_hinge", "Table 3 model with an equivalent flap hinge offset (coincident "
               "flap and lag hinges at flap_hinge_offset R) instead of the centre spring (docs/model.md sec. "
               "16.7)", {"pitch": "residualized", "flap_hinge": "offset"}),
+    ModelSpec("residualized_offset_hinge_flexure", "The offset-hinge model with the structural flap-lag coupling "
+              "of the pitched flexure at the hinges (docs/model.md sec. 16.7, 17)",
+              {"pitch": "residualized", "flap_hinge": "offset", "flap_lag_coupling": "elastic"}),
 )
 
 #: The model the runtime uses when none is named.

@@ -14,10 +14,14 @@ from modal import first_order, matrices
 from rpcsym.generated.models import DEFAULT, MODELS
 
 OFFSET = tuple(n for n in MODELS if MODELS[n]["options"].get("flap_hinge") == "offset")
+#: the offset models without the flexure coupling (the physics tests below are for the uncoupled blade)
+UNCOUPLED = tuple(n for n in OFFSET if MODELS[n]["options"].get("flap_lag_coupling") == "none")
+FLEXURE = "residualized_offset_hinge_flexure"
 
 
 def test_an_offset_model_is_declared():
-    assert OFFSET == ("residualized_offset_hinge",)
+    assert OFFSET == ("residualized_offset_hinge", FLEXURE)
+    assert UNCOUPLED == ("residualized_offset_hinge",)
     assert "flap_hinge_offset" in MODELS[OFFSET[0]]["parameters"]
     assert rpcsym.bo105().flap_hinge_offset == pytest.approx(0.152)
 
@@ -28,7 +32,7 @@ def uniform_from_centre(**changes):
     return p.replace(blade_flap_inertia=p.blade_mass * p.radius**2 / 3, **changes)
 
 
-@pytest.mark.parametrize("name", OFFSET)
+@pytest.mark.parametrize("name", UNCOUPLED)
 @pytest.mark.parametrize("changes", [{}, {"beta0": 0.06, "lock_number": 7.0}])
 def test_zero_offset_is_the_centre_spring_model(name, changes):
     """e_beta -> 0 (and the lag hinge, coincident with it, at the centre in the reference) with the mass from
@@ -51,7 +55,7 @@ def held_blade_roots(name, p):
     return np.sort(np.abs(lam.imag))
 
 
-@pytest.mark.parametrize("name", OFFSET)
+@pytest.mark.parametrize("name", UNCOUPLED)
 @pytest.mark.parametrize("offset", [0.05, 0.152, 0.3])
 @pytest.mark.parametrize("nu", [(1.117, 0.633), (1.3, 1.4)])
 def test_held_body_roots_at_the_rotating_frequencies(name, offset, nu):
@@ -64,7 +68,7 @@ def test_held_body_roots_at_the_rotating_frequencies(name, offset, nu):
     np.testing.assert_allclose(got, want, rtol=1e-10, atol=1e-10)
 
 
-@pytest.mark.parametrize("name", OFFSET)
+@pytest.mark.parametrize("name", UNCOUPLED)
 @pytest.mark.parametrize("offset", [0.0, 0.152, 0.3])
 @pytest.mark.parametrize("lock", [3.0, 8.0])
 def test_aerodynamic_flap_damping_integral_from_the_hinge(name, offset, lock):
@@ -152,3 +156,43 @@ def test_moment_integral_and_sine_reduction():
     assert any(sp.sin(psi) ** 2 in t.atoms(sp.Pow) for t in sp.Add.make_args(trig))
     for x, y in ((0.3, 0.1), (1.7, -0.4)):
         assert float((reduced - trig).subs({psi: x, beta0: y, a: 1.3})) == pytest.approx(0, abs=1e-14)
+
+
+# --- flap_hinge = offset with flap_lag_coupling = elastic ------------------------------------------------
+
+@pytest.mark.parametrize("change", [{"flexure_coupling": 0.0}, {"theta0": 0.0, "flexure_pitch_offset": 0.0},
+                                    {"flexure_coupling": 0.0, "flap_hinge_offset": 0.3}])
+def test_offset_flexure_limits_equal_the_offset_model(change):
+    """R = 0, or a zero flexure pitch, recovers the offset-hinge model (the springs add nothing)."""
+    p = rpcsym.bo105().replace(**change)
+    a = matrices(FLEXURE, p)
+    b = matrices("residualized_offset_hinge", p)
+    for x, y, label in zip(a, b, "MCKBD"):
+        np.testing.assert_allclose(x, y, rtol=1e-13, atol=1e-15 * np.abs(y).max(), err_msg=label)
+
+
+@pytest.mark.parametrize("change", [{}, {"flexure_coupling": 0.6, "flexure_pitch_offset": 0.07,
+                                         "flap_hinge_offset": 0.1}])
+def test_offset_flexure_adds_the_closed_form_springs(change):
+    """The coupled model differs from the offset model by the flexure's spring change K(theta) - K(0) on the
+    cyclic flap-lag pairs only, with the flexure springs from the hinged blade's inertia I_h about the hinge
+    (numpy closed form of derive/flexure.py), over I_beta Omega^2."""
+    p = rpcsym.bo105().replace(**change)
+    a = matrices(FLEXURE, p)
+    b = matrices("residualized_offset_hinge", p)
+    for x, y in zip(a[:2] + a[3:], b[:2] + b[3:]):
+        np.testing.assert_array_equal(x, y)
+    R, e = p.radius, p.flap_hinge_offset * p.radius
+    m_line = p.blade_mass / (R - (-R + np.sqrt(12 * p.blade_flap_inertia / p.blade_mass - 3 * R**2)) / 2)
+    I_h = m_line * (R - e) ** 3 / 3
+    kb, kz = p.flexure_flap_frequency**2 * I_h * p.omega**2, p.flexure_lag_frequency**2 * I_h * p.omega**2
+    th, c = p.theta0 + p.flexure_pitch_offset, p.flexure_coupling
+    comp = (1 - c) * np.diag([1 / kb, 1 / kz])
+    T = np.array([[np.cos(th), -np.sin(th)], [np.sin(th), np.cos(th)]])
+    comp = comp + c * T @ np.diag([1 / kb, 1 / kz]) @ T.T
+    dk = (np.linalg.inv(comp) - np.diag([kb, kz])) / (p.blade_flap_inertia * p.omega**2)
+    assert np.abs(dk).max() > 1e-3
+    want = np.zeros((6, 6))
+    for h in (0, 1):
+        want[np.ix_([h, 2 + h], [h, 2 + h])] = dk
+    np.testing.assert_allclose(a[2] - b[2], want, rtol=1e-9, atol=1e-12 * np.abs(b[2]).max())

@@ -93,19 +93,17 @@ def test_options_off_reproduce_the_default_model(name):
     opts = MODELS[name]["options"]
     if opts.get("pitch_terms", "displacement") != "displacement":
         pytest.skip("a different pitch relation (compared in test_derivation and the term study)")
-    got, ref = matrices(name), matrices(DEFAULT)
     n = 6
+    p0 = rpcsym.bo105()
     if opts.get("flap_lag_coupling", "none") != "none":
         # the structural flap-lag coupling is off at R = 0 (it adds springs only, no coordinates)
-        p0 = rpcsym.bo105().replace(flexure_coupling=0.0)
-        ref, got = matrices(DEFAULT, p0), matrices(name, p0)
+        p0 = p0.replace(flexure_coupling=0.0)
     if opts.get("flap_hinge", "centre_spring") != "centre_spring":
         # the offset hinge is the centre spring at zero offset, with the (coincident) lag hinge at the centre
         # too and the blade mass from the rotor centre (r0 = 0); tests/test_flap_hinge.py has the physics
-        p0 = rpcsym.bo105()
         p0 = p0.replace(blade_flap_inertia=p0.blade_mass * p0.radius**2 / 3, flap_hinge_offset=0.0,
                         lag_hinge_offset=0.0)
-        ref, got = matrices(DEFAULT, p0), matrices(name, p0)
+    got, ref = matrices(name, p0), matrices(DEFAULT, p0)
     for a, b, label in zip(got[:4], ref[:4], "MCKB"):  # the same expressions (another joint CSE: rounding)
         np.testing.assert_allclose(a[:n, :n] if label != "B" else a[:n], b, rtol=1e-13, atol=1e-15, err_msg=label)
     if len(MODELS[name]["states"]) == n:
