@@ -11,17 +11,18 @@ import pytest
 
 import rpcsym
 from modal import first_order, matrices
-from rpcsym.generated.models import DEFAULT, MODELS
+from rpcsym.generated.models import MODELS
 
 OFFSET = tuple(n for n in MODELS if MODELS[n]["options"].get("flap_hinge") == "offset")
 #: the offset models without the flexure coupling (the physics tests below are for the uncoupled blade)
 UNCOUPLED = tuple(n for n in OFFSET if MODELS[n]["options"].get("flap_lag_coupling") == "none")
-FLEXURE = "residualized_offset_hinge_flexure"
+FLEXURE = "residualized_offset_hinge"
+PLAIN = "residualized_offset_hinge_uncoupled"
 
 
 def test_an_offset_model_is_declared():
-    assert OFFSET == ("residualized_offset_hinge", FLEXURE)
-    assert UNCOUPLED == ("residualized_offset_hinge",)
+    assert OFFSET == (FLEXURE, PLAIN)
+    assert UNCOUPLED == (PLAIN,)
     assert "flap_hinge_offset" in MODELS[OFFSET[0]]["parameters"]
     assert rpcsym.bo105().flap_hinge_offset == pytest.approx(0.152)
 
@@ -39,7 +40,7 @@ def test_zero_offset_is_the_centre_spring_model(name, changes):
     the rotor centre: the centre-spring model of the same other options."""
     p = uniform_from_centre(**changes)
     got = matrices(name, p.replace(flap_hinge_offset=0.0))
-    ref = matrices(DEFAULT, p.replace(lag_hinge_offset=0.0))
+    ref = matrices("residualized_uncoupled", p.replace(lag_hinge_offset=0.0))
     for a, b, label in zip(got, ref, "MCKBD"):
         np.testing.assert_allclose(a, b, rtol=1e-12, atol=1e-12, err_msg=label)
     # and a finite offset does change the flap block
@@ -127,9 +128,9 @@ def test_equals_the_direct_radial_integration():
     from modal import module
 
     ref = json.loads((Path(__file__).parent / "data" / "offset_hinge_i10b.json").read_text())
-    mod = module("residualized_offset_hinge")
-    assert tuple(ref["parameters"]) == mod.PARAMETERS
-    got = mod.matrices(np.array(ref["sets"]))
+    mod = module(PLAIN)
+    sets = np.array(ref["sets"])
+    got = mod.matrices(sets[:, [ref["parameters"].index(n) for n in mod.PARAMETERS]])
     for g, label in zip(got, "MCKBD"):
         want = np.array(ref[label])
         scale = np.abs(want).max(axis=(-2, -1), keepdims=True)
@@ -166,7 +167,7 @@ def test_offset_flexure_limits_equal_the_offset_model(change):
     """R = 0, or a zero flexure pitch, recovers the offset-hinge model (the springs add nothing)."""
     p = rpcsym.bo105().replace(**change)
     a = matrices(FLEXURE, p)
-    b = matrices("residualized_offset_hinge", p)
+    b = matrices(PLAIN, p)
     for x, y, label in zip(a, b, "MCKBD"):
         np.testing.assert_allclose(x, y, rtol=1e-13, atol=1e-15 * np.abs(y).max(), err_msg=label)
 
@@ -179,9 +180,9 @@ def test_offset_flexure_adds_the_closed_form_springs(change):
     (numpy closed form of derive/flexure.py), over I_beta Omega^2."""
     p = rpcsym.bo105().replace(**change)
     a = matrices(FLEXURE, p)
-    b = matrices("residualized_offset_hinge", p)
-    for x, y in zip(a[:2] + a[3:], b[:2] + b[3:]):
-        np.testing.assert_array_equal(x, y)
+    b = matrices(PLAIN, p)
+    for x, y in zip(a[:2] + a[3:], b[:2] + b[3:]):  # the same expressions (another joint CSE: rounding)
+        np.testing.assert_allclose(x, y, rtol=1e-13, atol=1e-15 * np.abs(y).max())
     R, e = p.radius, p.flap_hinge_offset * p.radius
     m_line = p.blade_mass / (R - (-R + np.sqrt(12 * p.blade_flap_inertia / p.blade_mass - 3 * R**2)) / 2)
     I_h = m_line * (R - e) ** 3 / 3
