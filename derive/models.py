@@ -87,6 +87,11 @@ OPTIONS: Mapping[str, Option] = MappingProxyType({o.name: o for o in (
            "flexure outboard of the pitch bearing (share R turning with the trim pitch; derive/flexure.py)",
            parameters={"elastic": ("flexure_coupling", "flexure_flap_frequency", "flexure_lag_frequency",
                                    "flexure_pitch_offset")}),
+    Option("flap_hinge", ("centre_spring", "offset"), "centre_spring", "loads",
+           "centre_spring: flap about the rotor centre with the root spring that gives nu_beta; offset: "
+           "equivalent flap hinge at flap_hinge_offset R with the lag hinge coincident, the root springs "
+           "that give nu_beta and nu_zeta for the blade outboard of it, lift from the hinge outward "
+           "(docs/model.md sec. 16.7)", parameters={"offset": ("flap_hinge_offset",)}),
 )})
 
 
@@ -128,6 +133,13 @@ MODELS: tuple[ModelSpec, ...] = (
     ModelSpec("residualized_uncoupled", "Table 3 model without the structural flap-lag coupling of the root "
               "flexure and with the seat output from the roll acceleration only: the nominal model before "
               "docs/model.md sec. 17", {"pitch": "residualized", "flap_lag_coupling": "none", "seat_output": "roll"}),
+    ModelSpec("residualized_offset_hinge", "Table 3 model with an equivalent flap hinge offset (coincident "
+              "flap and lag hinges at flap_hinge_offset R, the root flexure at the hinges) instead of the centre "
+              "spring; seat output from the roll acceleration only (docs/model.md sec. 16.7)",
+              {"pitch": "residualized", "flap_hinge": "offset", "seat_output": "roll"}),
+    ModelSpec("residualized_offset_hinge_uncoupled", "The offset-hinge model without the structural flap-lag "
+              "coupling of the root flexure (docs/model.md sec. 16.7)",
+              {"pitch": "residualized", "flap_hinge": "offset", "flap_lag_coupling": "none", "seat_output": "roll"}),
 )
 
 #: The model the runtime uses when none is named.
