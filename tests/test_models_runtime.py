@@ -35,6 +35,11 @@ def test_builtin_models_and_the_older_switch():
         Rotorcraft(model="rigid", residualize=True)
     with pytest.raises(ValueError, match=r"unknown model 'rigd'; did you mean 'rigid'\?"):
         Rotorcraft(model="rigd")
+    # names of earlier releases say what became of them
+    with pytest.raises(ValueError, match=r"unknown model 'recoil': retired, .*'seat_roll_only'"):
+        Rotorcraft(model="recoil")
+    with pytest.raises(ValueError, match=r"unknown model 'residualized_flexure': retired, .*'residualized_uncoupled'"):
+        Rotorcraft(model="residualized_flexure")
     assert resolve_model(None) == "residualized"
 
 

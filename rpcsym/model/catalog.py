@@ -27,9 +27,16 @@ DEFAULT_MODEL = "residualized"
 #: The variants that exist in every generated tree (Table 2 and Table 3 models).
 BUILTIN_MODELS: tuple[str, ...] = ("rigid", "residualized")
 _BUILTIN_DESCRIPTION = {
-    "rigid": "Table 2 model: rigid control chain, 6 DOF, uniform inflow, seat = roll only",
-    "residualized": "Table 3 model (default): statically residualized blade pitch, 6 DOF, uniform inflow, "
-                    "seat = roll only",
+    "rigid": "Table 2 model: rigid control chain, pitched root flexure, 6 DOF, uniform inflow, seat = roll + recoil",
+    "residualized": "Table 3 model (default): statically residualized blade pitch, pitched root flexure, 6 DOF, "
+                    "uniform inflow, seat = roll + recoil",
+}
+#: Model names of earlier releases, with what became of them (docs/model.md sec. 16, 17).
+RETIRED_MODELS: dict[str, str] = {
+    "recoil": "the seat recoil is in every model since docs/model.md sec. 17 (use 'residualized'; "
+              "'seat_roll_only' is the model without it)",
+    "residualized_flexure": "the pitched root flexure is in every model since docs/model.md sec. 17 (use "
+                            "'residualized'; 'residualized_uncoupled' is the model without it)",
 }
 _PACKAGE = "rpcsym.generated"
 
@@ -101,6 +108,8 @@ def check_model_name(name: str) -> str:
         return name
     hit = difflib.get_close_matches(str(name), list(models), n=1, cutoff=0.4)
     hint = f"; did you mean {hit[0]!r}?" if hit else ""
+    if name in RETIRED_MODELS:
+        hint = f": retired, {RETIRED_MODELS[name]}"
     raise ValueError(f"unknown model {name!r}{hint} (models: {', '.join(models)})")
 
 
