@@ -117,7 +117,7 @@ MODELS: tuple[ModelSpec, ...] = (
     ModelSpec("rigid", "Table 2 model: rigid control chain, pitched root flexure, 6 DOF, uniform inflow, "
               "seat = roll + recoil",
               {"pitch": "rigid"}),
-    ModelSpec("residualized", "Table 3 model (default): statically residualized blade pitch, displacement-"
+    ModelSpec("residualized", "Table 3 model: statically residualized blade pitch, displacement-"
               "driven pitching moments, pitched root flexure, 6 DOF, uniform inflow, seat = roll + recoil",
               {"pitch": "residualized"}),
     ModelSpec("residualized_full", "Table 3 model with every pitching-moment term (rates and accelerations "

@@ -28,7 +28,7 @@ DEFAULT_MODEL = "residualized"
 BUILTIN_MODELS: tuple[str, ...] = ("rigid", "residualized")
 _BUILTIN_DESCRIPTION = {
     "rigid": "Table 2 model: rigid control chain, pitched root flexure, 6 DOF, uniform inflow, seat = roll + recoil",
-    "residualized": "Table 3 model (default): statically residualized blade pitch, pitched root flexure, 6 DOF, "
+    "residualized": "Table 3 model: statically residualized blade pitch, pitched root flexure, 6 DOF, "
                     "uniform inflow, seat = roll + recoil",
 }
 #: Model names of earlier releases, with what became of them (docs/model.md sec. 16, 17).
