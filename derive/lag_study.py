@@ -156,7 +156,7 @@ def numeric_blade_sum(params, residualize: bool, weight=None, psi0: float = 0.0,
 
 
 
-__all__ = ["Variant", "flexure_stiffness", "flexure_springs", "root_springs", "HEADER", "format_row", "TERM_SETS", "table_residuals", "lag_mode", "vehicle", "pilot_minimum", "lag_peak_db", "directions_ok", "matrices", "metrics", "fit", "CANDIDATES"]
+__all__ = ["Variant", "flexure_stiffness", "flexure_springs", "lag_hinge_moments", "root_springs", "HEADER", "format_row", "TERM_SETS", "table_residuals", "lag_mode", "vehicle", "pilot_minimum", "lag_peak_db", "directions_ok", "matrices", "metrics", "fit", "CANDIDATES"]
 
 
 def flexure_stiffness(k_beta: float, k_zeta: float, theta: float, coupling: float):
@@ -194,13 +194,20 @@ def flexure_stiffness(k_beta: float, k_zeta: float, theta: float, coupling: floa
     return np.array([[kbb, kbz], [kbz, kzz]])
 
 
-def root_springs(params) -> tuple[float, float]:
-    """The derived flap and lag root springs K_beta, K_zeta (N m/rad) of :mod:`derive.symbols`."""
-    R, om, m, ib = params.radius, params.omega, params.blade_mass, params.blade_flap_inertia
+def lag_hinge_moments(params) -> tuple[float, float, float]:
+    """Lag hinge offset e (m), first and second mass moments S_zeta, I_zeta of the blade outboard of it about
+    the hinge, for the uniform blade of :mod:`derive.symbols` (mass from r0, fixed by m_b and I_beta, to R)."""
+    R, m, ib = params.radius, params.blade_mass, params.blade_flap_inertia
     r0 = (-R + math.sqrt(12 * ib / m - 3 * R**2)) / 2
     m_line = m / (R - r0)
     e = params.lag_hinge_offset * R
-    s_z, i_z = m_line * (R - e) ** 2 / 2, m_line * (R - e) ** 3 / 3
+    return e, m_line * (R - e) ** 2 / 2, m_line * (R - e) ** 3 / 3
+
+
+def root_springs(params) -> tuple[float, float]:
+    """The derived flap and lag root springs K_beta, K_zeta (N m/rad) of :mod:`derive.symbols`."""
+    om, ib = params.omega, params.blade_flap_inertia
+    e, s_z, i_z = lag_hinge_moments(params)
     return ib * om**2 * (params.nu_beta**2 - 1), om**2 * (params.nu_zeta**2 * i_z - e * s_z)
 
 
@@ -258,11 +265,8 @@ def flexure_springs(params, nr: tuple) -> tuple[float, float]:
 
     ``K_b = nu_NR,beta^2 I_beta Omega^2``, ``K_z = nu_NR,zeta^2 I_zeta Omega^2`` (I_zeta about the lag hinge).
     """
-    R, om, m, ib = params.radius, params.omega, params.blade_mass, params.blade_flap_inertia
-    r0 = (-R + math.sqrt(12 * ib / m - 3 * R**2)) / 2
-    m_line = m / (R - r0)
-    e = params.lag_hinge_offset * R
-    i_z = m_line * (R - e) ** 3 / 3
+    om, ib = params.omega, params.blade_flap_inertia
+    i_z = lag_hinge_moments(params)[2]
     return nr[0] ** 2 * ib * om**2, nr[1] ** 2 * i_z * om**2
 
 
@@ -288,11 +292,8 @@ def extra_stiffness(params, variant: Variant):
 
 def centre_hinge_springs(params) -> tuple[float, float]:
     """Springs of the centre-hinge equivalent blade with the model's rotating frequencies (N m/rad)."""
-    R, om, m, ib = params.radius, params.omega, params.blade_mass, params.blade_flap_inertia
-    r0 = (-R + math.sqrt(12 * ib / m - 3 * R**2)) / 2
-    m_line = m / (R - r0)
-    e = params.lag_hinge_offset * R
-    i_z = m_line * (R - e) ** 3 / 3
+    om, ib = params.omega, params.blade_flap_inertia
+    i_z = lag_hinge_moments(params)[2]
     return (params.nu_beta**2 - 1) * ib * om**2, params.nu_zeta**2 * i_z * om**2
 
 
@@ -357,15 +358,14 @@ def body_coupling(params, variant: Variant) -> tuple[float, float]:
 
 
 def lag_peak_db(params, variant: Variant) -> float:
-    """Lag regressive peak of |H_YC| over the geometric mean of |H_YC| at f_lag -/+ 0.5 Hz (dB)."""
-    from rpcsym.model.transfer import vehicle_response
+    """Lag regressive peak of |H_YC| over the geometric mean of |H_YC| at f_lag -/+ 0.5 Hz (dB): the measure of
+    :func:`rpcsym.analysis.mode_peak.mode_peak` on the variant's matrices (nan without a lag regressive mode)."""
+    from rpcsym.analysis.mode_peak import mode_peak
 
-    f_lag, _ = lag_mode(params, variant)
-    v = vehicle(params, variant)
-    f = np.linspace(f_lag - 0.25, f_lag + 0.25, 2001)
-    h = np.abs(vehicle_response(v, 2j * np.pi * f)[0])
-    hb = np.abs(vehicle_response(v, 2j * np.pi * np.array([f_lag - 0.5, f_lag + 0.5]))[0])
-    return float(20 * np.log10(h.max() / math.sqrt(hb[0] * hb[1])))
+    try:
+        return mode_peak(vehicle(params, variant)).peak_db
+    except KeyError:
+        return math.nan
 
 
 def pilot_minimum(params, variant: Variant):

@@ -62,28 +62,12 @@ def matrices_function(model: declared.ModelSpec) -> Callable:
 
 def table_residuals(params, matrices, residualized: bool) -> dict[str, float]:
     """Residuals of the modes of ``matrices(params)`` against Table 3 (``residualized``) or Table 2, in units of
-    the test tolerances (``rpcsym.analysis.calibrate``)."""
-    from rpcsym.analysis.calibrate import DAMPING_REL_TOL, FREQ_TOL, LAG_REGRESSIVE_DAMPING_TOL, REAL_ROOT_TOL
+    the test tolerances (the residuals of ``rpcsym calibrate``, :func:`rpcsym.analysis.calibrate.mode_residuals`)."""
+    from rpcsym.analysis.calibrate import mode_residuals
     from rpcsym.model.modes import modes_from_matrices
-    from rpcsym.parameters.reference import table
 
     M, C, K = matrices(params)[:3]
-    modes = modes_from_matrices(M, C, K, params.omega)
-    out = {}
-    for name, ref in table(residualized).items():
-        mode = modes.get_label(name)  # the paper's label, as rpcsym.analysis.calibrate does
-        lam = None if mode is None else complex(mode.eigenvalue)
-        if ref.freq_hz is None:
-            out[f"{name}.real"] = 10.0 if lam is None or lam.imag else (lam.real - ref.real) / abs(ref.real) / REAL_ROOT_TOL
-            continue
-        if lam is None:
-            out[f"{name}.freq"] = out[f"{name}.damping"] = 10.0
-            continue
-        out[f"{name}.freq"] = (abs(lam.imag) / 2 / np.pi - ref.freq_hz) / ref.freq_hz / FREQ_TOL
-        z = -lam.real / abs(lam)
-        tol = LAG_REGRESSIVE_DAMPING_TOL if name == "lag_regressive" else DAMPING_REL_TOL * ref.damping
-        out[f"{name}.damping"] = (z - ref.damping) / tol
-    return out
+    return mode_residuals(modes_from_matrices(M, C, K, params.omega), residualized)
 
 
 def fit(terms: str, base=None):

@@ -40,7 +40,7 @@ from rpcsym.parameters.values import Params, bo105
 from rpcsym.parameters.reference import ReferenceMode, table
 from rpcsym.model.rotorcraft import Rotorcraft
 
-__all__ = ["CALIBRATED", "CalibrationResult", "calibrate", "compare_with_table"]
+__all__ = ["CALIBRATED", "CalibrationResult", "calibrate", "compare_with_table", "residuals", "mode_residuals"]
 
 #: identified parameters and their plausible ranges
 CALIBRATED: dict[str, tuple[float, float]] = {
@@ -146,7 +146,12 @@ def residuals(params: Params, model: str = "residualized") -> dict[str, float]:
     Frequencies are relative, the lag regressive damping absolute (ratio), the other dampings and the
     real roots relative. A missing mode gives a residual of 10 for each of its entries.
     """
-    modes = Rotorcraft(params, model=model).modes()
+    return mode_residuals(Rotorcraft(params, model=model).modes(), model)
+
+
+def mode_residuals(modes, model: str | bool = "residualized") -> dict[str, float]:
+    """:func:`residuals` of a set of modes already computed (``rpcsym.model.modes.ModeSet``, found by the
+    paper's labels): against Table 3 for ``"residualized"`` (or ``True``), Table 2 for ``"rigid"`` (``False``)."""
     out = {}
     for name, ref in table(model).items():
         mode = modes.get_label(name)
