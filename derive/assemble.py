@@ -48,6 +48,12 @@ class Model:
     per_blade : dict
         Intermediate results (per-blade equations, pitch relation) for tests and studies.
     description : str
+    definitions : tuple of (Symbol, Expr)
+        Named intermediate quantities for code generation, in dependency order: each expression holds
+        parameters and earlier names only. Empty for most models.
+    compact : dict
+        ``{"M": ..., "B": ...}``: the matrices written with the names of :attr:`definitions` (substituting
+        them, in reverse order, gives M, C, K, B, D). Empty when there are no definitions.
     """
 
     name: str
@@ -61,6 +67,12 @@ class Model:
     states: tuple = ()
     description: str = ""
     checks: dict = field(default_factory=dict)
+    definitions: tuple = ()
+    compact: dict = field(default_factory=dict)
+
+    def program_matrix(self, name: str) -> sp.Matrix:
+        """Matrix ``name`` as code generation writes it: :attr:`compact` where present, else the full form."""
+        return self.compact.get(name, getattr(self, name))
 
     @property
     def variant(self) -> str:
@@ -184,6 +196,39 @@ def rotor_first_moment():
     return tuple(out)
 
 
+def _horner(expr, gens):
+    """``expr`` regrouped as a nested polynomial (Horner form) in ``gens``, the first outermost. Only the
+    grouping changes (the terms of the expanded sum are collected by their integer powers of each
+    generator), so it is the same expression for any input; a term that holds a generator in another form
+    stays in the coefficient of its power zero."""
+    if not gens:
+        return expr
+    g, rest = gens[0], gens[1:]
+    buckets: dict = {}
+    for term in sp.Add.make_args(expr):
+        power, others = 0, []
+        for factor in sp.Mul.make_args(term):
+            base, exp = factor.as_base_exp()
+            if base == g and exp.is_Integer and exp > 0:
+                power += int(exp)
+            else:
+                others.append(factor)
+        buckets.setdefault(power, []).append(sp.Mul(*others))
+    nested = sp.Integer(0)
+    for power in range(max(buckets), -1, -1):
+        nested = nested * g + _horner(sp.Add(*buckets.get(power, ())), rest)
+    return nested
+
+
+def _nested(expr):
+    """``expr`` (a polynomial in the coning trig, the offset hinge's geometry and the hub height, as the
+    offset blade's entries are) in nested Horner form in those generators: the same value with fewer
+    operations than the expanded sum, for code generation (the full matrices stay expanded)."""
+    from .symbols import beta0, h_hub, hinge_e, hinge_L
+
+    return _horner(sp.expand(expr), (sp.cos(beta0), sp.sin(beta0), hinge_L, hinge_e, h_hub))
+
+
 def build(model, terms: str | None = None, verbose: bool = False) -> Model:
     """Derive M, C, K, B, D of one model.
 
@@ -279,10 +324,16 @@ def build(model, terms: str | None = None, verbose: bool = False) -> Model:
             B[i, j] = bb[j] / scale
     simplify = lambda x: sp.factor_terms(sp.expand(x))  # noqa: E731
     M, C, K, B = (mat.applyfunc(simplify) for mat in (M, C, K, B))
-    if options.get("flap_hinge", "centre_spring") == "offset":
-        # the offset blade was derived in plain symbols for its composites (derive/blade.py): put them back,
-        # unexpanded (the per-blade equations in ``per_blade`` keep the plain symbols)
+    offset = options.get("flap_hinge", "centre_spring") == "offset"
+    compact, definitions = {}, ()
+    if offset:
+        # the offset blade was derived in plain symbols for its composites (derive/blade.py). The full
+        # matrices put them back, unexpanded (the per-blade equations in ``per_blade`` keep the plain
+        # symbols); code generation keeps them as named intermediates (``definitions``): the entries then
+        # share the composites instead of repeating their expansions (fewer operations, docs/model.md sec. 12)
         back = pitch_denominator if options["pitch"] == "residualized" else {}
+        definitions = tuple(OFFSET_COMPOSITES.items()) + tuple(back.items())
+        compact = {k: mat.applyfunc(_nested) for k, mat in zip("MCKB", (M, C, K, B))}
         M, C, K, B = (mat.xreplace(back).xreplace(OFFSET_COMPOSITES) for mat in (M, C, K, B))
     if options.get("flap_lag_coupling", "none") == "elastic":
         # structural flap-lag coupling of the pitched flexure (derive/flexure.py): a per-blade spring matrix
@@ -291,17 +342,21 @@ def build(model, terms: str | None = None, verbose: bool = False) -> Model:
         # (N_b/2) dk on the (cos, cos) and (sin, sin) pairs, i.e. dk / (I_beta Omega^2) after the row scaling.
         # It is added here, not to the per-blade equations, to keep its rational form out of their
         # expansion (tests/test_lag_study.py checks it against a numeric blade sum).
-        if options.get("flap_hinge", "centre_spring") == "offset":
+        if offset:
             # the flexure at the coincident hinges: springs from the hinged blade's inertia about them
-            from .symbols import I_hinge
+            from .symbols import I_hinge, hinge_I
 
             dk = pitch_change_stiffness(I_hinge, I_hinge) / (I_beta * Omega**2)
+            dk_compact = pitch_change_stiffness(hinge_I, hinge_I) / (I_beta * Omega**2)
         else:
             dk = pitch_change_stiffness() / (I_beta * Omega**2)
         rows = (("beta_1c", "beta_1s"), ("zeta_1c", "zeta_1s"))
         for a, b_ in ((0, 0), (0, 1), (1, 0), (1, 1)):
             for harmonic in (0, 1):
-                K[states.index(rows[a][harmonic]), states.index(rows[b_][harmonic])] += dk[a, b_]
+                ij = states.index(rows[a][harmonic]), states.index(rows[b_][harmonic])
+                K[ij] += dk[a, b_]
+                if offset:
+                    compact["K"][ij] += dk_compact[a, b_]
     # lateral seat acceleration y = coeff * d2(ax)/dt2 (+ R d2(yt)/dt2) = R Omega^2 D q''
     acc = sp.expand(kin.seat_lateral_acceleration(translate))
     D = sp.zeros(1, n)
@@ -322,7 +377,9 @@ def build(model, terms: str | None = None, verbose: bool = False) -> Model:
         checks["collective_inflow_forcing"] = sp.expand(average_over_azimuth(eqs["tau_0"].xreplace(subs)))
     if verbose:
         print(f"  {spec.name}: assembled in {time.perf_counter() - t0:.1f} s")
+    if compact:
+        compact["D"] = D
     model_ = Model(spec.name, M, C, K, B, D, {"equations": eqs, "pitch": pitch}, options, tuple(states),
-                   spec.description)
+                   spec.description, definitions=definitions, compact=compact)
     model_.checks = checks
     return model_

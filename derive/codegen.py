@@ -119,8 +119,9 @@ def model_parameters(model: Model) -> tuple[str, ...]:
     return tuple(MATRIX_PARAMETERS) + tuple(n for n in MODEL_PARAMETERS if P[n] in used)
 
 
-def _check_symbols(exprs):
-    allowed = set(P.values())
+def _check_symbols(exprs, names=()):
+    """Refuse expressions with symbols other than the parameters and the model's named ``names``."""
+    allowed = set(P.values()) | set(names)
     for ex in exprs:
         extra = ex.free_symbols - allowed
         if extra:
@@ -128,11 +129,15 @@ def _check_symbols(exprs):
             raise ValueError(f"refusing to generate: expression holds undeclared symbol(s) {names}")
 
 
-def _outputs(model: Model):
-    """Nonzero entries in deterministic order: list of (matrix name, (i, j), expr)."""
+def _outputs(model: Model, program: bool = False):
+    """Nonzero entries in deterministic order: list of (matrix name, (i, j), expr).
+
+    ``program``: the entries as code generation writes them (:meth:`Model.program_matrix`, in the names of
+    ``model.definitions``); else the full closed forms.
+    """
     out = []
     for name in MATRIX_NAMES:
-        mat = getattr(model, name)
+        mat = model.program_matrix(name) if program else getattr(model, name)
         for i in range(mat.shape[0]):
             for j in range(mat.shape[1]):
                 if mat[i, j] != 0:
@@ -145,13 +150,51 @@ def _cse(exprs):
     return sp.cse(exprs, symbols=syms, order="canonical")
 
 
+def _dependency_order(lines):
+    """``lines`` [(symbol, expr)] reordered so that every line follows the lines it reads (depth first, in
+    the given order otherwise: deterministic)."""
+    index = {s: i for i, (s, _) in enumerate(lines)}
+    done, out = set(), []
+    for start in range(len(lines)):
+        stack = [(start, False)]
+        while stack:
+            i, expanded = stack.pop()
+            if i in done:
+                continue
+            if expanded:
+                done.add(i)
+                out.append(lines[i])
+                continue
+            stack.append((i, True))
+            deps = sorted(index[a] for a in lines[i][1].free_symbols if a in index and index[a] not in done)
+            stack.extend((d, False) for d in reversed(deps))
+    return out
+
+
 def _checked_cse(model: Model):
-    """Nonzero entries of the model, checked for undeclared symbols, and their joint CSE."""
-    outs = _outputs(model)
-    exprs = [e for _, _, e in outs]
-    _check_symbols(exprs)
+    """Nonzero entries of the model as code generation writes them, checked for undeclared symbols, and
+    their joint CSE.
+
+    The model's named ``definitions`` (if any) take part in the same CSE and become lines of their own,
+    placed before their first reader. Returns ``(outs, lines, reduced)``: the entries, the assignments
+    [(symbol, expr)] in dependency order, and the reduced entries.
+    """
+    outs = _outputs(model, program=True)
+    definitions = list(model.definitions)
+    names = [s for s, _ in definitions]
+    exprs = [e for _, e in definitions] + [e for _, _, e in outs]
+    _check_symbols(exprs, names)
     repl, reduced = _cse(exprs)
-    return outs, repl, reduced
+    named, reduced = list(zip(names, reduced[:len(names)])), list(reduced[len(names):])
+    # a definition that the CSE reduced to a single symbol is that symbol (no alias line)
+    alias = {s: e for s, e in named if e.is_Symbol}
+    if alias:
+        for _ in range(len(alias)):  # chains of aliases
+            alias = {s: e.xreplace(alias) for s, e in alias.items()}
+        repl = [(s, e.xreplace(alias)) for s, e in repl]
+        named = [(s, e.xreplace(alias)) for s, e in named if s not in alias]
+        reduced = [e.xreplace(alias) for e in reduced]
+    return outs, _dependency_order(list(repl) + named), reduced
 
 
 def _count_ops(lines_exprs):

@@ -197,3 +197,35 @@ def test_offset_flexure_adds_the_closed_form_springs(change):
     for h in (0, 1):
         want[np.ix_([h, 2 + h], [h, 2 + h])] = dk
     np.testing.assert_allclose(a[2] - b[2], want, rtol=1e-9, atol=1e-12 * np.abs(b[2]).max())
+
+
+def test_code_generation_form_is_the_full_form():
+    """The offset models are generated from a compact form (docs/model.md sec. 12): the blade's composites
+    and the pitch denominator as named intermediates, and every entry regrouped in Horner form. Putting the
+    names back gives the full entries (random parameter values, both models); the regrouping is exact and
+    shorter."""
+    sp = pytest.importorskip("sympy")
+    import derive.cache
+    from derive.assemble import _horner
+    from derive.codegen import model_parameters
+    from derive.symbols import P, beta0, hinge_e, hinge_L
+
+    models = derive.cache.models()
+    rng = np.random.default_rng(3)
+    for name in OFFSET:
+        model = models[name]
+        assert [str(s) for s, _ in model.definitions][-1] == "pitch_denominator_inverse"
+        syms = [P[n] for n in model_parameters(model)]
+        values = dict(zip(syms, rng.uniform(0.3, 0.9, len(syms))))
+        names = {}
+        for s, e in model.definitions:  # in dependency order: each holds parameters and earlier names
+            names[s] = sp.Float(e.xreplace(names).xreplace(values), 30)
+        for m in "MCKBD":
+            full = getattr(model, m).xreplace(values)
+            compact = model.program_matrix(m).xreplace(names).xreplace(values)
+            for a, b in zip(full, compact):
+                assert float(abs(a - b)) <= 1e-12 * max(1.0, float(abs(a))), (name, m)
+    expr = sp.expand((1 + hinge_L * sp.cos(beta0)) ** 3 * (hinge_e - 2 * sp.sin(beta0)) ** 2 + hinge_e * beta0)
+    nested = _horner(expr, (sp.cos(beta0), sp.sin(beta0), hinge_L, hinge_e))
+    assert sp.expand(nested - expr) == 0
+    assert sp.count_ops(nested) < 0.75 * sp.count_ops(expr)
