@@ -21,7 +21,7 @@ from . import models as declared
 from .blade import STATE_SYMBOLS, blade_loads
 from .flexure import pitch_change_stiffness
 from .multiblade import MBC_SYMBOLS, average_over_azimuth, cyclic_substitution
-from .residualize import driving_moment, residualized_pitch, rigid_pitch
+from .residualize import residualized_pitch, rigid_pitch
 from .symbols import (I_beta, I_xx, I_yy, INPUT_SYMBOLS, K_theta, N_b, OFFSET_COMPOSITES, Omega, R, dtheta, psi)
 
 #: generalised-coordinate symbols of the 6-DOF model, in order: (value, rate, acceleration)
@@ -101,8 +101,9 @@ def per_blade_equations(options, terms: str | None = None, pitch_denominator: di
     """Per-blade generalised forces with the pitch perturbation substituted (rotating frame).
 
     ``options`` is a resolved option dict, or for compatibility ``"rigid"``/``"residualized"``. With
-    ``flap_hinge = offset`` the result is in the plain symbols of ``derive.symbols.OFFSET_COMPOSITES`` and, for
-    a residualized pitch, :data:`PITCH_DENOMINATOR_INVERSE`, whose value is written to ``pitch_denominator``.
+    ``flap_hinge = offset`` the result is in the plain symbols of ``derive.symbols.OFFSET_COMPOSITES``; with
+    a residualized pitch it holds :data:`PITCH_DENOMINATOR_INVERSE`, whose value is written to
+    ``pitch_denominator``.
     """
     pitch_denominator = {} if pitch_denominator is None else pitch_denominator
     if isinstance(options, str):
@@ -114,21 +115,18 @@ def per_blade_equations(options, terms: str | None = None, pitch_denominator: di
     lin = L.linear
     if options["pitch"] == "rigid":
         pitch = rigid_pitch()
-    elif options.get("flap_hinge", "centre_spring") == "offset":
-        # the offset blade is derived in plain symbols (derive/blade.py); its pitch relation's denominator
-        # K_theta - Q_tt (no azimuth, no state: checked) is one more plain symbol, so the rows stay polynomials
-        # in the expansions of the assembly; build() puts it back (pitch_denominator)
-        q_q, q_tt = driving_moment(lin["theta"], options["pitch_terms"], L.parts["theta"])
-        q_tt = _azimuth_free(q_tt)
-        pitch = (K_theta * rigid_pitch() + q_q) * PITCH_DENOMINATOR_INVERSE
-        pitch_denominator[PITCH_DENOMINATOR_INVERSE] = 1 / (K_theta - q_tt)
     else:
-        pitch = residualized_pitch(lin["theta"], options["pitch_terms"], L.parts["theta"])
+        # the pitch relation's denominator K_theta - Q_tt (no azimuth, no state: checked) is a plain symbol,
+        # so the rows stay polynomials in the expansions of the assembly; build() puts it back
+        # (pitch_denominator)
+        pitch, inverse = residualized_pitch(lin["theta"], options["pitch_terms"], L.parts["theta"],
+                                            inverse=PITCH_DENOMINATOR_INVERSE)
+        pitch_denominator[PITCH_DENOMINATOR_INVERSE] = 1 / _azimuth_free(1 / inverse)
     keys = [k for k in lin if k != "theta"]
     return {k: lin[k].xreplace({dtheta: pitch}) for k in keys}, pitch
 
 
-#: option flap_hinge = offset: a plain symbol for 1 / (K_theta - Q_tt) of the residualized pitch
+#: a plain symbol for 1 / (K_theta - Q_tt) of the residualized pitch (docs/model.md sec. 12)
 PITCH_DENOMINATOR_INVERSE = sp.Symbol("pitch_denominator_inverse", real=True)
 
 
@@ -326,15 +324,16 @@ def build(model, terms: str | None = None, verbose: bool = False) -> Model:
     M, C, K, B = (mat.applyfunc(simplify) for mat in (M, C, K, B))
     offset = options.get("flap_hinge", "centre_spring") == "offset"
     compact, definitions = {}, ()
-    if offset:
-        # the offset blade was derived in plain symbols for its composites (derive/blade.py). The full
-        # matrices put them back, unexpanded (the per-blade equations in ``per_blade`` keep the plain
-        # symbols); code generation keeps them as named intermediates (``definitions``): the entries then
-        # share the composites instead of repeating their expansions (fewer operations, docs/model.md sec. 12)
-        back = pitch_denominator if options["pitch"] == "residualized" else {}
-        definitions = tuple(OFFSET_COMPOSITES.items()) + tuple(back.items())
+    composites = OFFSET_COMPOSITES if offset else {}
+    if pitch_denominator or composites:
+        # the residualized pitch's denominator and the offset blade's composites (derive/blade.py) were
+        # plain symbols in the expansions. The full matrices put them back, unexpanded (the per-blade
+        # equations in ``per_blade`` keep the plain symbols); code generation keeps them as named
+        # intermediates (``definitions``): the entries then share them instead of repeating their
+        # expansions (fewer operations, docs/model.md sec. 12)
+        definitions = tuple(composites.items()) + tuple(pitch_denominator.items())
         compact = {k: mat.applyfunc(_nested) for k, mat in zip("MCKB", (M, C, K, B))}
-        M, C, K, B = (mat.xreplace(back).xreplace(OFFSET_COMPOSITES) for mat in (M, C, K, B))
+        M, C, K, B = (mat.xreplace(pitch_denominator).xreplace(composites) for mat in (M, C, K, B))
     if options.get("flap_lag_coupling", "none") == "elastic":
         # structural flap-lag coupling of the pitched flexure (derive/flexure.py): a per-blade spring matrix
         # dk on (b, z), internal to blade and hub. Its multiblade projection is exact and closed-form: the
@@ -355,8 +354,8 @@ def build(model, terms: str | None = None, verbose: bool = False) -> Model:
             for harmonic in (0, 1):
                 ij = states.index(rows[a][harmonic]), states.index(rows[b_][harmonic])
                 K[ij] += dk[a, b_]
-                if offset:
-                    compact["K"][ij] += dk_compact[a, b_]
+                if compact:
+                    compact["K"][ij] += dk_compact[a, b_] if offset else dk[a, b_]
     # lateral seat acceleration y = coeff * d2(ax)/dt2 (+ R d2(yt)/dt2) = R Omega^2 D q''
     acc = sp.expand(kin.seat_lateral_acceleration(translate))
     D = sp.zeros(1, n)

@@ -96,7 +96,13 @@ def driving_moment(q_theta, terms: str = "displacement", parts=None):
     return rest, q_tt
 
 
-def residualized_pitch(q_theta, terms: str = "displacement", parts=None):
-    """The statically residualized pitch perturbation (see the module docstring)."""
+def residualized_pitch(q_theta, terms: str = "displacement", parts=None, inverse=None):
+    """The statically residualized pitch perturbation (see the module docstring).
+
+    With a symbol ``inverse``, returns ``(pitch, 1 / (K_theta - Q_tt))`` where ``pitch`` holds ``inverse``
+    in place of that factor (the assembly keeps it plain, docs/model.md sec. 12).
+    """
     q_q, q_tt = driving_moment(q_theta, terms, parts)
-    return (K_theta * rigid_pitch() + q_q) / (K_theta - q_tt)
+    if inverse is None:
+        return (K_theta * rigid_pitch() + q_q) / (K_theta - q_tt)
+    return (K_theta * rigid_pitch() + q_q) * inverse, 1 / (K_theta - q_tt)

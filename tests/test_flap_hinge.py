@@ -200,10 +200,10 @@ def test_offset_flexure_adds_the_closed_form_springs(change):
 
 
 def test_code_generation_form_is_the_full_form():
-    """The offset models are generated from a compact form (docs/model.md sec. 12): the blade's composites
-    and the pitch denominator as named intermediates, and every entry regrouped in Horner form. Putting the
-    names back gives the full entries (random parameter values, both models); the regrouping is exact and
-    shorter."""
+    """The residualized models are generated from a compact form (docs/model.md sec. 12): the pitch
+    denominator (and the offset blade's composites) as named intermediates, every entry regrouped in Horner
+    form. Putting the names back gives the full entries (random parameter values: the nominal model, one
+    with the full pitch terms, both offset models); the regrouping is exact and shorter."""
     sp = pytest.importorskip("sympy")
     import derive.cache
     from derive.assemble import _horner
@@ -212,7 +212,8 @@ def test_code_generation_form_is_the_full_form():
 
     models = derive.cache.models()
     rng = np.random.default_rng(3)
-    for name in OFFSET:
+    assert not models["rigid"].definitions and not models["rigid"].compact
+    for name in ("residualized", "residualized_full", *OFFSET):
         model = models[name]
         assert [str(s) for s, _ in model.definitions][-1] == "pitch_denominator_inverse"
         syms = [P[n] for n in model_parameters(model)]
