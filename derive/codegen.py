@@ -65,7 +65,18 @@ class ModelPrinter(LambdaPrinter):
             return f"sqrt({self._print(base)})"
         if exp == -sp.Rational(1, 2):
             return f"(1.0/sqrt({self._print(base)}))"
-        return super()._print_Pow(expr, rational=rational)
+        prod = _integer_power(self, expr)
+        return prod if prod is not None else super()._print_Pow(expr, rational=rational)
+
+
+def _integer_power(printer, expr):
+    """``x**n`` for a symbol x and an integer 2 <= |n| <= 8 as a product (``(x*x*x)``, ``(1.0/(x*x))``), or
+    None: a few multiplications instead of a call of ``pow`` (both kernels, the matrices' lines too)."""
+    base, exp = expr.as_base_exp()
+    if base.is_Symbol and exp.is_Integer and 2 <= abs(int(exp)) <= 8:
+        prod = "*".join([printer._print(base)] * abs(int(exp)))
+        return f"({prod})" if exp > 0 else f"(1.0/({prod}))"
+    return None
 
 
 class _DerivativeTerms:
@@ -305,7 +316,8 @@ class KernelPrinter(C99CodePrinter):
         base, exp = expr.as_base_exp()
         if exp == -sp.Rational(1, 2):
             return f"(1.0/sqrt({self._print(base)}))"
-        return super()._print_Pow(expr)
+        prod = _integer_power(self, expr)
+        return prod if prod is not None else super()._print_Pow(expr)
 
 
 class DerivativeKernelPrinter(_DerivativeTerms, KernelPrinter):
