@@ -289,46 +289,80 @@ def _local_partials(expr, dsupport):
     return out
 
 
-def _per_k_cost(coeffs, dsupport, support):
-    """Operations per evaluation of ``sum_a c_a (d a/d p_k)`` over the parameters ``k`` in ``support``."""
-    terms = sum(len(dsupport[a]) for a in coeffs)
-    mults = sum(len(dsupport[a]) for a, c in coeffs.items() if not (c == 1 or c == -1))
-    return terms + mults - len(support)
+#: what the elimination charges for a stored value (a kept node's per-parameter derivative read by more than
+#: one successor), in operations: it costs a store and a load in both kernels; 0.5 measured best (op counts)
+_LINE_COST = 0.5
 
 
-def _eliminate_vertices(nodes, preds, dsupport, named):
-    """Vertex elimination on the linearised graph (in place), where it saves operations.
+def _unit(c) -> bool:
+    """Whether a coefficient is +-1 (its product is a sign, not a multiplication)."""
+    return c.is_Number and abs(c) == 1
 
-    An intermediate ``v`` with few successors ``s`` is removed by giving each of them the edges
-    ``c_sa += c_sv c_va`` to ``v``'s arguments ``a``: a few products computed once instead of ``v``'s
-    per-parameter accumulation. Kept only when the operation count (per-parameter accumulation plus the
-    new products) decreases. ``preds[i]`` becomes ``None`` for an eliminated node.
+
+def _eliminate_vertices(nodes, preds, dsupport, params, named):
+    """Vertex elimination on the linearised graph (in place), greedy over the whole graph (Markowitz-like).
+
+    An intermediate ``v`` is removed by giving each of its successors ``s`` the edges ``c_sa += c_sv c_va`` to
+    ``v``'s arguments ``a``: a few products computed once instead of ``v``'s per-parameter accumulation. The
+    vertex whose elimination lowers the operation count of the derivative part most (per-parameter
+    accumulation of every kept node plus the new products and sums) goes first; its neighbours' gains are
+    recomputed, and elimination stops when no vertex saves an operation. Ties go to the earlier node, so the
+    result is deterministic. ``preds[i]`` becomes ``None`` for an eliminated node.
+
+    Cost of the accumulation ``d s/d p_k = sum_a c_sa d a/d p_k`` over the parameters ``k`` that reach ``s``:
+    one addition per term beyond the first, one multiplication per term whose coefficient is not +-1 and whose
+    argument is not a parameter (``d p_k/d p_k = 1``).
     """
+    import heapq
+
     index = {s: i for i, (s, _) in enumerate(nodes) if s is not None}
+    size = {a: len(k) for a, k in dsupport.items()}
     succs = {i: set() for i in range(len(nodes))}
     for i, coeffs in enumerate(preds):
         for a in coeffs or ():
             if a in index:
                 succs[index[a]].add(i)
-    for v, (sym, _) in enumerate(nodes):
-        coeffs = preds[v]
-        if sym is None or not coeffs or not succs[v] or sym not in dsupport:
-            continue
-        before = _per_k_cost(coeffs, dsupport, dsupport[sym])
-        after = 0
+
+    def weight(a, c):
+        return size[a] if (a in params or _unit(c)) else 2 * size[a]
+
+    def gain(v):
+        """Change of the operation count if ``v`` is eliminated (negative: it saves)."""
+        sym, coeffs = nodes[v][0], preds[v]
+        change = size[sym] - sum(weight(a, c) for a, c in coeffs.items()) - _LINE_COST * size[sym] * (len(succs[v]) > 1)
         for s in succs[v]:
-            cs, supp_s = preds[s], dsupport[nodes[s][0]] if nodes[s][0] is not None else None
-            if supp_s is None:
-                supp_s = set().union(*(dsupport[a] for a in cs))
-            merged = {a: c for a, c in cs.items() if a != sym}
-            products = 0
-            for a in coeffs:
-                products += 1 + (a in merged)
-                merged[a] = 2  # placeholder: a generic coefficient
-            before += _per_k_cost(cs, dsupport, supp_s)
-            after += _per_k_cost(merged, dsupport, supp_s) + products
-        if after >= before:
+            cs = preds[s]
+            c_sv = cs[sym]
+            change -= weight(sym, c_sv)
+            u_sv = _unit(c_sv)
+            for a, c_va in coeffs.items():
+                u_va = _unit(c_va)
+                mult = not (u_sv or u_va)  # a product by +-1 is a sign
+                if a in cs:
+                    change += 1 + mult + (a not in params) * size[a] + size[a] - weight(a, cs[a])
+                else:
+                    unit = u_sv and u_va
+                    change += (size[a] if (a in params or unit) else 2 * size[a]) + mult
+        return change
+
+    def candidate(v):
+        sym = nodes[v][0]
+        return sym is not None and preds[v] and succs[v] and sym in dsupport
+
+    heap = [(gain(v), v) for v in range(len(nodes)) if candidate(v)]
+    heapq.heapify(heap)
+    while heap:
+        change, v = heapq.heappop(heap)
+        if preds[v] is None or not candidate(v):
             continue
+        now = gain(v)
+        if now != change:
+            heapq.heappush(heap, (now, v))
+            continue
+        if change >= 0:
+            break
+        sym, coeffs = nodes[v][0], preds[v]
+        touched = set()
         for s in sorted(succs[v]):
             c_sv = preds[s].pop(sym)
             for a, c_va in coeffs.items():
@@ -336,11 +370,91 @@ def _eliminate_vertices(nodes, preds, dsupport, named):
                 preds[s][a] = named(preds[s][a] + prod if a in preds[s] else prod)
                 if a in index:
                     succs[index[a]].add(s)
+            touched.add(s)
+            touched.update(index[a] for a in preds[s] if a in index)
         for a in coeffs:
             if a in index:
                 succs[index[a]].discard(v)
         preds[v] = None
         succs[v] = set()
+        touched.discard(v)
+        for u in touched:
+            if preds[u] is not None and candidate(u):
+                heapq.heappush(heap, (gain(u), u))
+
+
+def _factor_sum(terms):
+    """Greedy multivariate Horner form of a sum of products ``[(coefficient, (factor, ...))]``: the factor
+    shared by most terms is taken out of them, recursively. Returns a nested expression (not evaluated into a
+    flat sum again: every inner sum is an ``sp.Add`` of its own)."""
+    if len(terms) == 1:
+        c, fs = terms[0]
+        return sp.Mul(c, *fs)
+    count = {}
+    for _, fs in terms:
+        for f in set(fs):
+            count[f] = count.get(f, 0) + 1
+    best = max(count.items(), key=lambda t: (t[1], -len(str(t[0])), str(t[0])), default=(None, 0))
+    if best[1] < 2:
+        return sp.Add(*[sp.Mul(c, *fs) for c, fs in terms])
+    f = best[0]
+    inner, rest = [], []
+    for c, fs in terms:
+        if f in fs:
+            fs = list(fs)
+            fs.remove(f)
+            inner.append((c, tuple(fs)))
+        else:
+            rest.append((c, fs))
+    part = sp.Mul(f, _Nested(_factor_sum(inner)), evaluate=False)
+    return part if not rest else sp.Add(part, _factor_sum(rest), evaluate=False)
+
+
+class _Nested(sp.Function):
+    """Marker of a sub-expression to be named (a node of its own in the derivative graph)."""
+
+
+def _split_nodes(expr, active, new_symbol, lines, seen):
+    """``expr`` as a small expression over atoms and new named sub-expressions (appended to ``lines`` as
+    ``(symbol, expression)``, innermost first): sums in greedy Horner form, every compound argument of a
+    product, power or function that depends on ``active`` symbols a node of its own."""
+    def name(e):
+        e = walk(e)
+        if e.is_Atom or not (e.free_symbols & active):
+            return e
+        if e in seen:
+            return seen[e]
+        s = new_symbol()
+        lines.append((s, e))
+        active.add(s)
+        seen[e] = s
+        return s
+
+    def walk(e):
+        if isinstance(e, _Nested):
+            return walk(e.args[0])
+        if e.is_Atom:
+            return e
+        if e.is_Add:
+            terms = [t.as_coeff_mul() for t in e.args]
+            if any(isinstance(f, _Nested) for _, fs in terms for f in fs) or len(terms) < 3:
+                return sp.Add(*[sp.Mul(c, *[name(f) if not f.is_Atom else f for f in fs]) for c, fs in terms])
+            fact = _factor_sum(terms)
+            if fact.is_Add:
+                return sp.Add(*[walk(a) for a in fact.args])
+            return walk(fact)
+        if e.is_Mul:
+            return sp.Mul(*[name(a) if (a.is_Add or isinstance(a, _Nested)) else walk_factor(a) for a in e.args])
+        return walk_factor(e)
+
+    def walk_factor(a):
+        if a.is_Pow and not a.base.is_Atom:
+            return sp.Pow(name(a.base), a.exp)
+        if a.is_Function and all(isinstance(x, sp.Expr) for x in a.args):  # sin, cos, ...
+            return a.func(*[name(x) for x in a.args])
+        return a  # anything else stays one opaque node
+
+    return walk(expr)
 
 
 def _live(lines, roots):
@@ -352,6 +466,51 @@ def _live(lines, roots):
             keep.append((s, e))
             need |= e.free_symbols
     return keep[::-1]
+
+
+def _joint_cse(partials, accum, dvalues):
+    """One more joint CSE over the whole derivative part (partials, accumulation, derivative outputs): sums
+    and products that recur across parameters and nodes are computed once. Every new line (``z*``) is placed
+    just before its first reader."""
+    lines = list(partials) + list(accum)
+    exprs = [e for _, e in lines] + [d for *_, d in dvalues]
+    zrepl, reduced = sp.cse(exprs, symbols=sp.numbered_symbols("z"), order="canonical")
+    # keep a new line only where it saves at least two operations (a line costs a store and a load)
+    uses = {}
+    for e in [e for _, e in zrepl] + list(reduced):
+        for s in e.free_symbols:
+            uses[s] = uses.get(s, 0) + 1
+    drop = {}
+    kept = []
+    for z, e in zrepl:
+        e = e.xreplace(drop) if drop else e
+        if (uses.get(z, 0) - 1) * sp.count_ops(e) < 2:
+            drop[z] = e
+        else:
+            kept.append((z, e))
+    if drop:
+        reduced = [e.xreplace(drop) for e in reduced]
+    zrepl = kept
+    zdef = dict(zrepl)
+    placed = set()
+    sections = ([], [])
+
+    def place(expr, section):
+        for z in sorted(expr.free_symbols & zdef.keys() - placed, key=lambda s: int(s.name[1:])):
+            if z not in placed:
+                place(zdef[z], section)
+                placed.add(z)
+                sections[section].append((z, zdef[z]))
+
+    for n, ((s, _), e) in enumerate(zip(lines, reduced)):
+        section = 0 if n < len(partials) else 1
+        place(e, section)
+        sections[section].append((s, e))
+    douts = reduced[len(lines):]
+    for d in douts:
+        place(d, 1)
+    dvalues = [(m, kij, d) for (m, kij, _), d in zip(dvalues, douts)]
+    return sections[0], sections[1], dvalues
 
 
 def _inline_single_use(partials, accum, dvalues):
@@ -397,7 +556,19 @@ def _fused_program(model: Model):
     dsupport = {pk: {k} for k, pk in enumerate(params)}
     one = {pk: {k: sp.Integer(1)} for k, pk in enumerate(params)}  # d p_k / d p_k
     # local partials of every intermediate and output: collect, then one joint CSE over all of them
-    nodes = [(s, e) for s, e in repl] + [(None, r) for r in reduced]
+    active = set(params)
+    wnames = sp.numbered_symbols("w")
+    wlines = []
+    nodes = []
+    seen = {}
+    for s, e in [(s, e) for s, e in repl] + [(None, r) for r in reduced]:
+        new = []
+        e = _split_nodes(e, active, lambda: next(wnames), new, seen)
+        nodes += new + [(s, e)]
+        wlines += new
+        if s is not None:
+            active.add(s)
+            seen.setdefault(e, s)
     local = []
     for s, e in nodes:
         parts = _local_partials(e, dsupport)
@@ -405,24 +576,25 @@ def _fused_program(model: Model):
         if s is not None and parts:
             dsupport[s] = set().union(*(dsupport[a] for a, _ in parts))
     # a partial that contains a matrix intermediate's very expression (cos(beta0), radius**2, ...) uses its name
-    known = {e: s for s, e in repl}
+    known = {e: s for s, e in list(repl) + wlines}
     flat = [g.xreplace(known) for parts in local for _, g in parts]
     prepl, preduced = sp.cse(flat, symbols=sp.numbered_symbols("y"), order="canonical")
     # the linearised graph: node -> {argument: coefficient}; non-atom coefficients get a name
     gnames = sp.numbered_symbols("g")
-    partials = list(prepl)
+    partials = wlines + list(prepl)
 
     def named(expr):
-        if expr.is_Atom:
+        """A coefficient as an atom or a negated atom (a sign folds into the sum that uses it)."""
+        if expr.is_Atom or (-expr).is_Atom:
             return expr
+        sign = -1 if expr.could_extract_minus_sign() else 1
         name = next(gnames)
-        partials.append((name, expr))
-        return name
+        partials.append((name, sign * expr))
+        return sign * name
 
     it = iter(preduced)
     preds = [{a: named(next(it)) for a, _ in parts} for parts in local]
-    for _ in range(2):  # a second pass finds the nodes whose successors were eliminated in the first
-        _eliminate_vertices(nodes, preds, dsupport, named)
+    _eliminate_vertices(nodes, preds, dsupport, set(params), named)
     deriv = dict(one)  # symbol -> {k: derivative symbol or expression}
     accum = []
 
@@ -436,7 +608,10 @@ def _fused_program(model: Model):
         return res
 
     dvalues = []
-    for idx, ((s, e), coeffs) in enumerate(zip(nodes, preds)):
+    out_iter = iter(outs)
+    for (s, e), coeffs in zip(nodes, preds):
+        if s is None:
+            mname, (i, j), _ = next(out_iter)
         if coeffs is None:  # eliminated: its successors use its arguments directly
             continue
         if s is not None:
@@ -451,15 +626,63 @@ def _fused_program(model: Model):
             if dk:
                 deriv[s] = dk
         else:
-            name, (i, j), _ = outs[idx - len(repl)]
             for k, d in total(coeffs):
-                dvalues.append((name, (k, i, j), d))
+                dvalues.append((mname, (k, i, j), d))
     partials = _live(partials, [e for _, e in accum] + [d for *_, d in dvalues])
-    partials, accum, dvalues = _inline_single_use(partials, accum, dvalues)
+    # equal outputs (symmetric entries) are computed once and copied (see generate_derivatives)
+    distinct = [(None, None, d) for d in dict.fromkeys(d for *_, d in dvalues)]
+    partials, accum, dreduced = _joint_cse(partials, accum, distinct)
+    partials, accum, dreduced = _inline_single_use(partials, accum, dreduced)
+    final = {d: r for (*_, d), (*_, r) in zip(distinct, dreduced)}
+    dvalues = [(m, kij, final[d]) for m, kij, d in dvalues]
     # outputs by matrix, in the order M, C, K, B, D and (k, i, j) within each
     dvalues.sort(key=lambda t: (MATRIX_NAMES.index(t[0]), t[1]))
     return dict(outs=outs, primal=list(repl), partials=partials, accum=accum, values=list(reduced),
                 dvalues=dvalues)
+
+
+def _recycled_names(lines, outputs):
+    """Python local names for the derivative part: a value whose last reader has run gives its local to the
+    next value computed (its float is freed at once, and the next one reuses it), so the function holds
+    far fewer live floats and locals. ``lines`` [(symbol, printed expression)] in program order, ``outputs``
+    the printed outputs (read at the end). Returns ``{name: local}`` for every symbol of ``lines``; the
+    printed text is renamed token by token, so the operations and their order stay those of the C kernel."""
+    import re
+
+    token = re.compile(r"[A-Za-z_][A-Za-z0-9_]*")
+    defined = {str(s) for s, _ in lines}
+    last = {}
+    for n, (_, text) in enumerate(lines):
+        for t in token.findall(text):
+            if t in defined:
+                last[t] = n
+    for text in outputs:
+        for t in token.findall(text):
+            if t in defined:
+                last[t] = len(lines)
+    taken = {t for _, text in lines for t in token.findall(text)} | {t for text in outputs for t in token.findall(text)}
+    prefix = "t"
+    while any(t.startswith(prefix) and t[len(prefix):].isdigit() for t in taken - defined):
+        prefix += "t"  # never a name the program already uses
+    free, names, count = [], {}, 0
+    for n, (s, text) in enumerate(lines):
+        for t in dict.fromkeys(token.findall(text)):
+            if t in defined and last[t] == n:
+                free.append(names[t])
+        if free:
+            names[str(s)] = free.pop()
+        else:
+            names[str(s)] = f"{prefix}{count}"
+            count += 1
+        if str(s) not in last:  # never read
+            free.append(names[str(s)])
+    return names
+
+
+def _renamed(text, names):
+    import re
+
+    return re.sub(r"[A-Za-z_][A-Za-z0-9_]*", lambda m: names.get(m.group(0), m.group(0)), text)
 
 
 def generate_derivatives(model: Model) -> str:
@@ -479,12 +702,26 @@ def generate_derivatives(model: Model) -> str:
     groups = ([(m, _shape(model, m), mats[m]) for m in MATRIX_NAMES]
               + [(f"d{m}", (n,) + _shape(model, m), ders[m]) for m in MATRIX_NAMES])
     layout = _flat_layout(groups)
-    index = eval(layout["flat_index"])  # noqa: S307  (our own repr of a list of ints)
+    # an output equal to an earlier one (symmetric entries, shared derivatives) is copied, not recomputed
+    first, index, values, is_mat, dup_dst, dup_src = {}, [], [], [], [], []
     n_mat = len(prog["values"])  # the matrix entries come first in the flat layout
+    for k, (i, v) in enumerate(zip(eval(layout["flat_index"]), layout["flat_values"])):  # noqa: S307
+        if v in first:
+            dup_dst.append(i)
+            dup_src.append(first[v])
+        else:
+            first[v] = i
+            index.append(i)
+            values.append(v)
+            is_mat.append(k < n_mat)
+    # Python: the derivative part's values in recycled locals (see _recycled_names)
+    dlines = [(s, dpy.doprint(e)) for s, e in prog["partials"] + prog["accum"]]
+    flat_values = [(py if m else dpy).doprint(v) for m, v in zip(is_mat, values)]
+    slots = _recycled_names(dlines, flat_values)
     ctx = _common_context(model)
     n_primal = _count_ops([e for _, e in prog["primal"]] + prog["values"])
     n_partials = _count_ops([e for _, e in prog["partials"]])
-    n_accum = _count_ops([e for _, e in prog["accum"]] + [d for *_, d in prog["dvalues"]])
+    n_accum = _count_ops([e for _, e in prog["accum"]] + list(dict.fromkeys(d for *_, d in prog["dvalues"])))
     ctx.update(
         title=f"Matrices and parameter derivatives of M, C, K, B, D of {_title(model)}, fused.",
         description=("Analytic partial derivatives d(matrix)/d(parameter), per unit of each parameter, by forward "
@@ -495,18 +732,23 @@ def generate_derivatives(model: Model) -> str:
                  f"(..., {n}, 1, {q})\n"
                  "    Axis -3 of the derivatives runs over PARAMETERS."),
         primal=lines(prog["primal"], py),
-        partials=lines(prog["partials"], dpy),
-        accum=lines(prog["accum"], dpy),
-        flat_index=layout["flat_index"],
+        partials=[f"{slots[str(s)]} = {_renamed(t, slots)}" for s, t in dlines[:len(prog["partials"])]],
+        accum=[f"{slots[str(s)]} = {_renamed(t, slots)}" for s, t in dlines[len(prog["partials"]):]],
+        flat_index=repr(index),
+        dup_dst=repr(dup_dst),
+        dup_src=repr(dup_src),
+        n_dup=len(dup_dst),
         flat_size=layout["flat_size"],
         index_size=len(index),
-        flat_values=[(py if i < n_mat else dpy).doprint(v) for i, v in enumerate(layout["flat_values"])],
+        flat_values=[_renamed(t, slots) for t in flat_values],
         views_repr=repr(tuple((start, stop, eval(shape)) for _, start, stop, shape in layout["views"])),  # noqa: S307
         return_tuple="M, C, K, B, D, dM, dC, dK, dB, dD",
         c_params=[c.doprint(P[name]) for name in names],
         c_body=lines(prog["primal"], c) + lines(prog["partials"] + prog["accum"], dc),
-        c_stores=[(i, (c if k < n_mat else dc).doprint(v))
-                  for k, (i, v) in enumerate(zip(index, layout["flat_values"]))],
+        c_stores=[(i, (c if m else dc).doprint(v)) for i, m, v in zip(index, is_mat, values)],
+        # the copies: from the variable where the value is one (cheaper than reading the buffer back)
+        c_dups=[(i, dc.doprint(values[index.index(j)]) if values[index.index(j)].is_Symbol else f"out[{j}]")
+                for i, j in zip(dup_dst, dup_src)],
         n_ops=n_primal + n_partials + n_accum,
         n_ops_primal=n_primal,
         n_ops_partials=n_partials,

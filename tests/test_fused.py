@@ -189,3 +189,117 @@ def test_derivatives_equal_sympy_diff_of_the_entries():
                     r = np.array(ref[5 * n_k + n_m], dtype=float)
                     np.testing.assert_allclose(ders[n_m][k], r, rtol=1e-10, atol=1e-12 * max(1.0, np.abs(r).max()),
                                                err_msg=f"{name} d{m}/d{names[k]}")
+
+
+# ---- the derivative part of the generator (derive/codegen.py), on small hand-made inputs -------------------------
+
+def _tiny_model():
+    """A stand-in for a derived model (only M, C, K, B, D are read): entries with shared products, long sums of
+    products (greedy Horner splitting), sin/cos/sqrt/powers, symmetric entries (equal outputs) and an entry
+    free of some parameters."""
+    sp = pytest.importorskip("sympy")
+    from derive.symbols import P
+
+    R, m, I, nb, th, lk = (P[n] for n in ("radius", "blade_mass", "blade_flap_inertia", "n_blades", "theta0",
+                                          "lock_number"))
+    s = sp.sqrt(12 * I / m - 3 * R**2)
+    a = m * R**2 * sp.cos(th) + I * lk * th / 8 + nb * m * R * s + 3 * m * R * th * lk - I * lk * R * s / 6
+    b = lk * th**2 * (R * m + I * s) - sp.sin(th) * nb * I / R + m * R * s * lk
+    M = sp.Matrix([[a, b], [b, a * b + I]])
+    C = sp.Matrix([[lk * a / 8, 0], [0, lk * nb * s]])
+    K = sp.Matrix([[0, b / R], [m * s, 1 + th * a]])
+    B = sp.Matrix([[lk * th, 0], [0, lk * s]])
+    D = sp.Matrix([[m * R, I * nb]])
+    import types
+
+    return types.SimpleNamespace(name="tiny", M=M, C=C, K=K, B=B, D=D, options={}, states=("q1", "q2"))
+
+
+def test_fused_program_derivatives_equal_sympy_diff_on_a_small_model():
+    """Every derivative output of the generated program (after the Horner splitting, the vertex elimination,
+    the joint CSE and the inlining) equals sympy's diff of the entry, evaluated to 30 digits: the
+    accumulation is exact algebra, not an approximation."""
+    sp = pytest.importorskip("sympy")
+    from derive import codegen
+    from derive.symbols import P
+
+    model = _tiny_model()
+    prog = codegen._fused_program(model)
+    names = codegen.model_parameters(model)
+    rng = np.random.default_rng(11)
+    point = {P[n]: sp.Float(v, 30) for n, v in zip(names, rng.uniform(0.5, 1.5, len(names)))}
+    point[P["blade_flap_inertia"]] = sp.Float(2, 30)  # 12 I/m - 3 R^2 > 0
+    values = dict(point)
+    for s, e in prog["primal"] + prog["partials"] + prog["accum"]:
+        values[s] = e.xreplace(values).evalf(30)
+    checked = 0
+    for (mname, (i, j), entry), red in zip(prog["outs"], prog["values"]):
+        assert abs(red.xreplace(values).evalf(30) - entry.xreplace(point).evalf(30)) < 1e-20
+    by_key = {(m, kij): d for m, kij, d in prog["dvalues"]}
+    for mname in "MCKBD":
+        mat = getattr(model, mname)
+        for i in range(mat.shape[0]):
+            for j in range(mat.shape[1]):
+                for k, n in enumerate(names):
+                    ref = sp.diff(mat[i, j], P[n]).xreplace(point).evalf(30)
+                    got = by_key.get((mname, (k, i, j)))
+                    if got is None:
+                        assert abs(ref) < 1e-20, f"d{mname}[{i},{j}]/d{n} missing"
+                        continue
+                    got = got.xreplace(values).evalf(30)
+                    assert abs(got - ref) <= 1e-20 * max(1, abs(ref)), f"d{mname}[{i},{j}]/d{n}"
+                    checked += 1
+    assert checked == len(prog["dvalues"]) > 20
+
+
+def test_horner_splitting_keeps_every_value():
+    """_split_nodes rewrites an expression over new named sub-expressions; substituted back, it is the same
+    expression (sums of products with shared factors, a product with a sum inside, functions of sums)."""
+    sp = pytest.importorskip("sympy")
+    from derive import codegen
+
+    a, b, c, d, e = sp.symbols("a b c d e")
+    exprs = [3 * a * b * c + 2 * a * b * d - a * c * e / 6 + b * d * e + 7,
+             a * (b * c + c * d + d * e + e * a) + sp.sin(a * b + c * d + e) * sp.sqrt(a + b * c + d),
+             (a * b + c) ** 3 / (d * e + a * c + b)]
+    names = iter(sp.numbered_symbols("w"))
+    seen = {}
+    for ex in exprs:
+        lines = []
+        out = codegen._split_nodes(ex, {a, b, c, d, e}, lambda: next(names), lines, seen)
+        for s, sub in reversed(lines):
+            out = out.xreplace({s: sub})
+        assert sp.simplify(out - ex) == 0, ex
+
+
+def test_recycled_python_names_give_the_same_values():
+    """The Python kernel's derivative part reuses locals after their last read; a renamed program computes
+    exactly what the original does, and never reads a local after it was given to another value."""
+    from derive import codegen
+
+    rng = np.random.default_rng(5)
+    lines, outputs = [], []
+    for n in range(60):
+        args = [f"v{k}" for k in rng.integers(0, n, size=2)] if n >= 2 else ["p0", "p1"]
+        lines.append((f"v{n}", f"{args[0]}*{args[1]} + 0.5"))
+    outputs = [f"v{k}" for k in (59, 40, 17)] + ["v3*v58"]
+    names = codegen._recycled_names(lines, outputs)
+    assert len(set(names.values())) < len(lines)
+
+    def run(rename):
+        env = {"p0": 1.1, "p1": 0.9}
+        for s, text in lines:
+            env[rename.get(s, s)] = eval(codegen._renamed(text, rename), {}, env)  # noqa: S307
+        return [eval(codegen._renamed(t, rename), {}, env) for t in outputs]  # noqa: S307
+
+    assert run(names) == run({})
+
+
+@pytest.mark.parametrize("variant", list(MODULES))
+def test_equal_outputs_are_computed_once_and_copied(variant):
+    """Every nonzero output position is either computed (_INDEX) or copied from an earlier computed one
+    (_DUP_DST <- _DUP_SRC), never both."""
+    _, dmod = MODULES[variant]
+    index, dst, src = set(dmod._INDEX.tolist()), dmod._DUP_DST.tolist(), dmod._DUP_SRC.tolist()
+    assert len(index) == dmod._INDEX.size == dmod._PACK.size // 8
+    assert not index & set(dst) and len(set(dst)) == len(dst) and set(src) <= index
