@@ -202,17 +202,20 @@ def _tiny_model():
 
     R, m, I, nb, th, lk = (P[n] for n in ("radius", "blade_mass", "blade_flap_inertia", "n_blades", "theta0",
                                           "lock_number"))
-    s = sp.sqrt(12 * I / m - 3 * R**2)
-    a = m * R**2 * sp.cos(th) + I * lk * th / 8 + nb * m * R * s + 3 * m * R * th * lk - I * lk * R * s / 6
-    b = lk * th**2 * (R * m + I * s) - sp.sin(th) * nb * I / R + m * R * s * lk
-    M = sp.Matrix([[a, b], [b, a * b + I]])
-    C = sp.Matrix([[lk * a / 8, 0], [0, lk * nb * s]])
-    K = sp.Matrix([[0, b / R], [m * s, 1 + th * a]])
-    B = sp.Matrix([[lk * th, 0], [0, lk * s]])
-    D = sp.Matrix([[m * R, I * nb]])
-    import types
+    from derive.assemble import Model
 
-    return types.SimpleNamespace(name="tiny", M=M, C=C, K=K, B=B, D=D, options={}, states=("q1", "q2"))
+    h = sp.Symbol("tiny_h")  # a named definition (a line of its own that is neither a parameter nor x*)
+    h_full = sp.sqrt(12 * I / m - 3 * R**2)
+
+    def mats(s):
+        a = m * R**2 * sp.cos(th) + I * lk * th / 8 + nb * m * R * s + 3 * m * R * th * lk - I * lk * R * s / 6
+        b = lk * th**2 * (R * m + I * s) - sp.sin(th) * nb * I / R + m * R * s * lk
+        return dict(M=sp.Matrix([[a, b], [b, a * b + I]]), C=sp.Matrix([[lk * a / 8, 0], [0, lk * nb * s]]),
+                    K=sp.Matrix([[0, b / R], [m * s, 1 + th * a]]), B=sp.Matrix([[lk * th, 0], [0, lk * s]]),
+                    D=sp.Matrix([[m * R, I * nb]]))
+
+    return Model(name="tiny", per_blade={}, states=("q1", "q2"), definitions=((h, h_full),), compact=mats(h),
+                 **mats(h_full))
 
 
 def test_fused_program_derivatives_equal_sympy_diff_on_a_small_model():
@@ -233,8 +236,9 @@ def test_fused_program_derivatives_equal_sympy_diff_on_a_small_model():
     for s, e in prog["primal"] + prog["partials"] + prog["accum"]:
         values[s] = e.xreplace(values).evalf(30)
     checked = 0
-    for (mname, (i, j), entry), red in zip(prog["outs"], prog["values"]):
-        assert abs(red.xreplace(values).evalf(30) - entry.xreplace(point).evalf(30)) < 1e-20
+    for (mname, (i, j), _), red in zip(prog["outs"], prog["values"]):
+        ref = getattr(model, mname)[i, j].xreplace(point).evalf(30)
+        assert abs(red.xreplace(values).evalf(30) - ref) < 1e-20 * max(1, abs(ref))
     by_key = {(m, kij): d for m, kij, d in prog["dvalues"]}
     for mname in "MCKBD":
         mat = getattr(model, mname)
