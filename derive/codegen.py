@@ -8,10 +8,12 @@ For each declared model (``derive.models``) two modules are written:
 * ``generated/<model>_derivatives.py``: the fused program ``matrices_and_derivatives(p) -> (M, C, K, B, D),
   (dM, dC, dK, dB, dD)`` (and ``derivatives(p)``), with the parameter axis before the matrix axes. It starts
   with the very lines of ``matrices`` (same CSE, so the same matrices bit for bit), then computes the local
-  partial derivatives of every CSE intermediate once (a second joint CSE over all of them), eliminates the
-  intermediates whose per-parameter accumulation costs more than folding their partials into their
-  successors (vertex elimination on the linearised graph), and accumulates forward only the derivatives a
-  parameter reaches (identically-zero outputs are never formed). No finite differences.
+  partial derivatives of every node of the derivative graph once (the CSE lines split into small nodes,
+  sums in greedy Horner form; a second joint CSE over all partials), eliminates the intermediates whose
+  per-parameter accumulation costs more than folding their partials into their successors (vertex
+  elimination on the linearised graph, best saving first), accumulates forward only the derivatives a
+  parameter reaches (identically-zero outputs are never formed; equal outputs are computed once and
+  copied) and reduces the whole derivative part by one more joint CSE. No finite differences.
   The same program is also printed as C99 (``_C_SOURCE``), compiled on first use where a C compiler exists
   and called through ctypes; without one the Python/numpy kernel runs.
 
@@ -585,11 +587,16 @@ def _fused_program(model: Model):
 
     1. the joint CSE of the matrices (the same lines as ``matrices``, so the matrices are bit-for-bit
        those of ``matrices``);
-    2. the local partial derivatives of every CSE intermediate and every output with respect to its
-       arguments that depend on parameters, computed once each (not once per parameter) and reduced by a
-       second joint CSE (they depend on the matrix intermediates only);
-    3. the total derivatives ``d x/d p_k = sum_a (d x/d a) (d a/d p_k)`` only for the parameters ``k`` that
-       reach ``x`` (identically-zero derivatives are never formed), then the output derivatives.
+    2. for the derivative graph only, every line split into small nodes (:func:`_split_nodes`: sums in
+       greedy Horner form, compound arguments named ``w*``), so that local partials are mostly atoms;
+    3. the local partial derivatives of every node with respect to its arguments that depend on
+       parameters, computed once each (not once per parameter) and reduced by a second joint CSE;
+    4. vertex elimination, best saving first (:func:`_eliminate_vertices`);
+    5. the total derivatives ``d x/d p_k = sum_a (d x/d a) (d a/d p_k)`` only for the parameters ``k`` that
+       reach ``x`` (identically-zero derivatives are never formed), then the output derivatives (equal
+       ones once);
+    6. one joint CSE over the whole derivative part (:func:`_joint_cse`), then every value read once
+       inlined into its reader.
 
     Returns a dict with ``primal`` [(symbol, expr)], ``partials`` [(symbol, expr)], ``accum``
     [(symbol, expr)], ``values`` (matrix entries, reduced) and ``dvalues`` [(matrix name, (k, i, j), expr)].
@@ -684,50 +691,6 @@ def _fused_program(model: Model):
                 dvalues=dvalues)
 
 
-def _recycled_names(lines, outputs):
-    """Python local names for the derivative part: a value whose last reader has run gives its local to the
-    next value computed (its float is freed at once, and the next one reuses it), so the function holds
-    far fewer live floats and locals. ``lines`` [(symbol, printed expression)] in program order, ``outputs``
-    the printed outputs (read at the end). Returns ``{name: local}`` for every symbol of ``lines``; the
-    printed text is renamed token by token, so the operations and their order stay those of the C kernel."""
-    import re
-
-    token = re.compile(r"[A-Za-z_][A-Za-z0-9_]*")
-    defined = {str(s) for s, _ in lines}
-    last = {}
-    for n, (_, text) in enumerate(lines):
-        for t in token.findall(text):
-            if t in defined:
-                last[t] = n
-    for text in outputs:
-        for t in token.findall(text):
-            if t in defined:
-                last[t] = len(lines)
-    taken = {t for _, text in lines for t in token.findall(text)} | {t for text in outputs for t in token.findall(text)}
-    prefix = "t"
-    while any(t.startswith(prefix) and t[len(prefix):].isdigit() for t in taken - defined):
-        prefix += "t"  # never a name the program already uses
-    free, names, count = [], {}, 0
-    for n, (s, text) in enumerate(lines):
-        for t in dict.fromkeys(token.findall(text)):
-            if t in defined and last[t] == n:
-                free.append(names[t])
-        if free:
-            names[str(s)] = free.pop()
-        else:
-            names[str(s)] = f"{prefix}{count}"
-            count += 1
-        if str(s) not in last:  # never read
-            free.append(names[str(s)])
-    return names
-
-
-def _renamed(text, names):
-    import re
-
-    return re.sub(r"[A-Za-z_][A-Za-z0-9_]*", lambda m: names.get(m.group(0), m.group(0)), text)
-
-
 def generate_derivatives(model: Model) -> str:
     """Source of ``generated/<model>_derivatives.py``: matrices and derivatives in one fused program."""
     prog = _fused_program(model)
@@ -757,10 +720,6 @@ def generate_derivatives(model: Model) -> str:
             index.append(i)
             values.append(v)
             is_mat.append(k < n_mat)
-    # Python: the derivative part's values in recycled locals (see _recycled_names)
-    dlines = [(s, dpy.doprint(e)) for s, e in prog["partials"] + prog["accum"]]
-    flat_values = [(py if m else dpy).doprint(v) for m, v in zip(is_mat, values)]
-    slots = _recycled_names(dlines, flat_values)
     ctx = _common_context(model)
     n_primal = _count_ops([e for _, e in prog["primal"]] + prog["values"])
     n_partials = _count_ops([e for _, e in prog["partials"]])
@@ -775,15 +734,15 @@ def generate_derivatives(model: Model) -> str:
                  f"(..., {n}, 1, {q})\n"
                  "    Axis -3 of the derivatives runs over PARAMETERS."),
         primal=lines(prog["primal"], py),
-        partials=[f"{slots[str(s)]} = {_renamed(t, slots)}" for s, t in dlines[:len(prog["partials"])]],
-        accum=[f"{slots[str(s)]} = {_renamed(t, slots)}" for s, t in dlines[len(prog["partials"]):]],
+        partials=lines(prog["partials"], dpy),
+        accum=lines(prog["accum"], dpy),
         flat_index=repr(index),
         dup_dst=repr(dup_dst),
         dup_src=repr(dup_src),
         n_dup=len(dup_dst),
         flat_size=layout["flat_size"],
         index_size=len(index),
-        flat_values=[_renamed(t, slots) for t in flat_values],
+        flat_values=[(py if m else dpy).doprint(v) for m, v in zip(is_mat, values)],
         views_repr=repr(tuple((start, stop, eval(shape)) for _, start, stop, shape in layout["views"])),  # noqa: S307
         return_tuple="M, C, K, B, D, dM, dC, dK, dB, dD",
         c_params=[c.doprint(P[name]) for name in names],

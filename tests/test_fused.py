@@ -276,29 +276,6 @@ def test_horner_splitting_keeps_every_value():
         assert sp.simplify(out - ex) == 0, ex
 
 
-def test_recycled_python_names_give_the_same_values():
-    """The Python kernel's derivative part reuses locals after their last read; a renamed program computes
-    exactly what the original does, and never reads a local after it was given to another value."""
-    from derive import codegen
-
-    rng = np.random.default_rng(5)
-    lines, outputs = [], []
-    for n in range(60):
-        args = [f"v{k}" for k in rng.integers(0, n, size=2)] if n >= 2 else ["p0", "p1"]
-        lines.append((f"v{n}", f"{args[0]}*{args[1]} + 0.5"))
-    outputs = [f"v{k}" for k in (59, 40, 17)] + ["v3*v58"]
-    names = codegen._recycled_names(lines, outputs)
-    assert len(set(names.values())) < len(lines)
-
-    def run(rename):
-        env = {"p0": 1.1, "p1": 0.9}
-        for s, text in lines:
-            env[rename.get(s, s)] = eval(codegen._renamed(text, rename), {}, env)  # noqa: S307
-        return [eval(codegen._renamed(t, rename), {}, env) for t in outputs]  # noqa: S307
-
-    assert run(names) == run({})
-
-
 @pytest.mark.parametrize("variant", list(MODULES))
 def test_equal_outputs_are_computed_once_and_copied(variant):
     """Every nonzero output position is either computed (_INDEX) or copied from an earlier computed one
