@@ -588,7 +588,8 @@ def _fused_program(model: Model):
     1. the joint CSE of the matrices (the same lines as ``matrices``, so the matrices are bit-for-bit
        those of ``matrices``);
     2. for the derivative graph only, every line split into small nodes (:func:`_split_nodes`: sums in
-       greedy Horner form, compound arguments named ``w*``), so that local partials are mostly atoms;
+       greedy Horner form, compound arguments named ``w*``), so that local partials are mostly atoms (not
+       for a model whose entries are already in Horner form, ``model.compact``);
     3. the local partial derivatives of every node with respect to its arguments that depend on
        parameters, computed once each (not once per parameter) and reduced by a second joint CSE;
     4. vertex elimination, best saving first (:func:`_eliminate_vertices`);
@@ -611,9 +612,13 @@ def _fused_program(model: Model):
     wlines = []
     nodes = []
     seen = {}
+    # entries the model already writes in Horner form (its compact form) are not split again: measured
+    # fewer operations without (residualized_full 15,936 -> 15,623, offset hinge 20,167 -> 17,917)
+    split = not getattr(model, "compact", None)
     for s, e in [(s, e) for s, e in repl] + [(None, r) for r in reduced]:
         new = []
-        e = _split_nodes(e, active, lambda: next(wnames), new, seen)
+        if split:
+            e = _split_nodes(e, active, lambda: next(wnames), new, seen)
         nodes += new + [(s, e)]
         wlines += new
         if s is not None:

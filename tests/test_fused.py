@@ -193,7 +193,7 @@ def test_derivatives_equal_sympy_diff_of_the_entries():
 
 # ---- the derivative part of the generator (derive/codegen.py), on small hand-made inputs -------------------------
 
-def _tiny_model():
+def _tiny_model(compact=True):
     """A stand-in for a derived model (only M, C, K, B, D are read): entries with shared products, long sums of
     products (greedy Horner splitting), sin/cos/sqrt/powers, symmetric entries (equal outputs) and an entry
     free of some parameters."""
@@ -214,11 +214,14 @@ def _tiny_model():
                     K=sp.Matrix([[0, b / R], [m * s, 1 + th * a]]), B=sp.Matrix([[lk * th, 0], [0, lk * s]]),
                     D=sp.Matrix([[m * R, I * nb]]))
 
+    if not compact:  # closed forms only: the generator splits them (Horner form) for the derivative graph
+        return Model(name="tiny", per_blade={}, states=("q1", "q2"), **mats(h_full))
     return Model(name="tiny", per_blade={}, states=("q1", "q2"), definitions=((h, h_full),), compact=mats(h),
                  **mats(h_full))
 
 
-def test_fused_program_derivatives_equal_sympy_diff_on_a_small_model():
+@pytest.mark.parametrize("compact", [True, False], ids=["named-definition", "split"])
+def test_fused_program_derivatives_equal_sympy_diff_on_a_small_model(compact):
     """Every derivative output of the generated program (after the Horner splitting, the vertex elimination,
     the joint CSE and the inlining) equals sympy's diff of the entry, evaluated to 30 digits: the
     accumulation is exact algebra, not an approximation."""
@@ -226,8 +229,9 @@ def test_fused_program_derivatives_equal_sympy_diff_on_a_small_model():
     from derive import codegen
     from derive.symbols import P
 
-    model = _tiny_model()
+    model = _tiny_model(compact)
     prog = codegen._fused_program(model)
+    assert any(str(s).startswith("w") for s, _ in prog["partials"]) != compact
     names = codegen.model_parameters(model)
     rng = np.random.default_rng(11)
     point = {P[n]: sp.Float(v, 30) for n, v in zip(names, rng.uniform(0.5, 1.5, len(names)))}
