@@ -8,10 +8,12 @@ For each declared model (``derive.models``) two modules are written:
 * ``generated/<model>_derivatives.py``: the fused program ``matrices_and_derivatives(p) -> (M, C, K, B, D),
   (dM, dC, dK, dB, dD)`` (and ``derivatives(p)``), with the parameter axis before the matrix axes. It starts
   with the very lines of ``matrices`` (same CSE, so the same matrices bit for bit), then computes the local
-  partial derivatives of every CSE intermediate once (a second joint CSE over all of them), eliminates the
-  intermediates whose per-parameter accumulation costs more than folding their partials into their
-  successors (vertex elimination on the linearised graph), and accumulates forward only the derivatives a
-  parameter reaches (identically-zero outputs are never formed). No finite differences.
+  partial derivatives of every node of the derivative graph once (the CSE lines split into small nodes,
+  sums in greedy Horner form; a second joint CSE over all partials), eliminates the intermediates whose
+  per-parameter accumulation costs more than folding their partials into their successors (vertex
+  elimination on the linearised graph, best saving first), accumulates forward only the derivatives a
+  parameter reaches (identically-zero outputs are never formed; equal outputs are computed once and
+  copied) and reduces the whole derivative part by one more joint CSE. No finite differences.
   The same program is also printed as C99 (``_C_SOURCE``), compiled on first use where a C compiler exists
   and called through ctypes; without one the Python/numpy kernel runs.
 
@@ -344,46 +346,80 @@ def _local_partials(expr, dsupport):
     return out
 
 
-def _per_k_cost(coeffs, dsupport, support):
-    """Operations per evaluation of ``sum_a c_a (d a/d p_k)`` over the parameters ``k`` in ``support``."""
-    terms = sum(len(dsupport[a]) for a in coeffs)
-    mults = sum(len(dsupport[a]) for a, c in coeffs.items() if not (c == 1 or c == -1))
-    return terms + mults - len(support)
+#: what the elimination charges for a stored value (a kept node's per-parameter derivative read by more than
+#: one successor), in operations: it costs a store and a load in both kernels; 0.5 measured best (op counts)
+_LINE_COST = 0.5
 
 
-def _eliminate_vertices(nodes, preds, dsupport, named):
-    """Vertex elimination on the linearised graph (in place), where it saves operations.
+def _unit(c) -> bool:
+    """Whether a coefficient is +-1 (its product is a sign, not a multiplication)."""
+    return c.is_Number and abs(c) == 1
 
-    An intermediate ``v`` with few successors ``s`` is removed by giving each of them the edges
-    ``c_sa += c_sv c_va`` to ``v``'s arguments ``a``: a few products computed once instead of ``v``'s
-    per-parameter accumulation. Kept only when the operation count (per-parameter accumulation plus the
-    new products) decreases. ``preds[i]`` becomes ``None`` for an eliminated node.
+
+def _eliminate_vertices(nodes, preds, dsupport, params, named):
+    """Vertex elimination on the linearised graph (in place), greedy over the whole graph (Markowitz-like).
+
+    An intermediate ``v`` is removed by giving each of its successors ``s`` the edges ``c_sa += c_sv c_va`` to
+    ``v``'s arguments ``a``: a few products computed once instead of ``v``'s per-parameter accumulation. The
+    vertex whose elimination lowers the operation count of the derivative part most (per-parameter
+    accumulation of every kept node plus the new products and sums) goes first; its neighbours' gains are
+    recomputed, and elimination stops when no vertex saves an operation. Ties go to the earlier node, so the
+    result is deterministic. ``preds[i]`` becomes ``None`` for an eliminated node.
+
+    Cost of the accumulation ``d s/d p_k = sum_a c_sa d a/d p_k`` over the parameters ``k`` that reach ``s``:
+    one addition per term beyond the first, one multiplication per term whose coefficient is not +-1 and whose
+    argument is not a parameter (``d p_k/d p_k = 1``).
     """
+    import heapq
+
     index = {s: i for i, (s, _) in enumerate(nodes) if s is not None}
+    size = {a: len(k) for a, k in dsupport.items()}
     succs = {i: set() for i in range(len(nodes))}
     for i, coeffs in enumerate(preds):
         for a in coeffs or ():
             if a in index:
                 succs[index[a]].add(i)
-    for v, (sym, _) in enumerate(nodes):
-        coeffs = preds[v]
-        if sym is None or not coeffs or not succs[v] or sym not in dsupport:
-            continue
-        before = _per_k_cost(coeffs, dsupport, dsupport[sym])
-        after = 0
+
+    def weight(a, c):
+        return size[a] if (a in params or _unit(c)) else 2 * size[a]
+
+    def gain(v):
+        """Change of the operation count if ``v`` is eliminated (negative: it saves)."""
+        sym, coeffs = nodes[v][0], preds[v]
+        change = size[sym] - sum(weight(a, c) for a, c in coeffs.items()) - _LINE_COST * size[sym] * (len(succs[v]) > 1)
         for s in succs[v]:
-            cs, supp_s = preds[s], dsupport[nodes[s][0]] if nodes[s][0] is not None else None
-            if supp_s is None:
-                supp_s = set().union(*(dsupport[a] for a in cs))
-            merged = {a: c for a, c in cs.items() if a != sym}
-            products = 0
-            for a in coeffs:
-                products += 1 + (a in merged)
-                merged[a] = 2  # placeholder: a generic coefficient
-            before += _per_k_cost(cs, dsupport, supp_s)
-            after += _per_k_cost(merged, dsupport, supp_s) + products
-        if after >= before:
+            cs = preds[s]
+            c_sv = cs[sym]
+            change -= weight(sym, c_sv)
+            u_sv = _unit(c_sv)
+            for a, c_va in coeffs.items():
+                u_va = _unit(c_va)
+                mult = not (u_sv or u_va)  # a product by +-1 is a sign
+                if a in cs:
+                    change += 1 + mult + (a not in params) * size[a] + size[a] - weight(a, cs[a])
+                else:
+                    unit = u_sv and u_va
+                    change += (size[a] if (a in params or unit) else 2 * size[a]) + mult
+        return change
+
+    def candidate(v):
+        sym = nodes[v][0]
+        return sym is not None and preds[v] and succs[v] and sym in dsupport
+
+    heap = [(gain(v), v) for v in range(len(nodes)) if candidate(v)]
+    heapq.heapify(heap)
+    while heap:
+        change, v = heapq.heappop(heap)
+        if preds[v] is None or not candidate(v):
             continue
+        now = gain(v)
+        if now != change:
+            heapq.heappush(heap, (now, v))
+            continue
+        if change >= 0:
+            break
+        sym, coeffs = nodes[v][0], preds[v]
+        touched = set()
         for s in sorted(succs[v]):
             c_sv = preds[s].pop(sym)
             for a, c_va in coeffs.items():
@@ -391,11 +427,91 @@ def _eliminate_vertices(nodes, preds, dsupport, named):
                 preds[s][a] = named(preds[s][a] + prod if a in preds[s] else prod)
                 if a in index:
                     succs[index[a]].add(s)
+            touched.add(s)
+            touched.update(index[a] for a in preds[s] if a in index)
         for a in coeffs:
             if a in index:
                 succs[index[a]].discard(v)
         preds[v] = None
         succs[v] = set()
+        touched.discard(v)
+        for u in touched:
+            if preds[u] is not None and candidate(u):
+                heapq.heappush(heap, (gain(u), u))
+
+
+def _factor_sum(terms):
+    """Greedy multivariate Horner form of a sum of products ``[(coefficient, (factor, ...))]``: the factor
+    shared by most terms is taken out of them, recursively. Returns a nested expression (not evaluated into a
+    flat sum again: every inner sum is an ``sp.Add`` of its own)."""
+    if len(terms) == 1:
+        c, fs = terms[0]
+        return sp.Mul(c, *fs)
+    count = {}
+    for _, fs in terms:
+        for f in set(fs):
+            count[f] = count.get(f, 0) + 1
+    best = max(count.items(), key=lambda t: (t[1], -len(str(t[0])), str(t[0])), default=(None, 0))
+    if best[1] < 2:
+        return sp.Add(*[sp.Mul(c, *fs) for c, fs in terms])
+    f = best[0]
+    inner, rest = [], []
+    for c, fs in terms:
+        if f in fs:
+            fs = list(fs)
+            fs.remove(f)
+            inner.append((c, tuple(fs)))
+        else:
+            rest.append((c, fs))
+    part = sp.Mul(f, _Nested(_factor_sum(inner)), evaluate=False)
+    return part if not rest else sp.Add(part, _factor_sum(rest), evaluate=False)
+
+
+class _Nested(sp.Function):
+    """Marker of a sub-expression to be named (a node of its own in the derivative graph)."""
+
+
+def _split_nodes(expr, active, new_symbol, lines, seen):
+    """``expr`` as a small expression over atoms and new named sub-expressions (appended to ``lines`` as
+    ``(symbol, expression)``, innermost first): sums in greedy Horner form, every compound argument of a
+    product, power or function that depends on ``active`` symbols a node of its own."""
+    def name(e):
+        e = walk(e)
+        if e.is_Atom or not (e.free_symbols & active):
+            return e
+        if e in seen:
+            return seen[e]
+        s = new_symbol()
+        lines.append((s, e))
+        active.add(s)
+        seen[e] = s
+        return s
+
+    def walk(e):
+        if isinstance(e, _Nested):
+            return walk(e.args[0])
+        if e.is_Atom:
+            return e
+        if e.is_Add:
+            terms = [t.as_coeff_mul() for t in e.args]
+            if any(isinstance(f, _Nested) for _, fs in terms for f in fs) or len(terms) < 3:
+                return sp.Add(*[sp.Mul(c, *[name(f) if not f.is_Atom else f for f in fs]) for c, fs in terms])
+            fact = _factor_sum(terms)
+            if fact.is_Add:
+                return sp.Add(*[walk(a) for a in fact.args])
+            return walk(fact)
+        if e.is_Mul:
+            return sp.Mul(*[name(a) if (a.is_Add or isinstance(a, _Nested)) else walk_factor(a) for a in e.args])
+        return walk_factor(e)
+
+    def walk_factor(a):
+        if a.is_Pow and not a.base.is_Atom:
+            return sp.Pow(name(a.base), a.exp)
+        if a.is_Function and all(isinstance(x, sp.Expr) for x in a.args):  # sin, cos, ...
+            return a.func(*[name(x) for x in a.args])
+        return a  # anything else stays one opaque node
+
+    return walk(expr)
 
 
 def _live(lines, roots):
@@ -407,6 +523,51 @@ def _live(lines, roots):
             keep.append((s, e))
             need |= e.free_symbols
     return keep[::-1]
+
+
+def _joint_cse(partials, accum, dvalues):
+    """One more joint CSE over the whole derivative part (partials, accumulation, derivative outputs): sums
+    and products that recur across parameters and nodes are computed once. Every new line (``z*``) is placed
+    just before its first reader."""
+    lines = list(partials) + list(accum)
+    exprs = [e for _, e in lines] + [d for *_, d in dvalues]
+    zrepl, reduced = sp.cse(exprs, symbols=sp.numbered_symbols("z"), order="canonical")
+    # keep a new line only where it saves at least two operations (a line costs a store and a load)
+    uses = {}
+    for e in [e for _, e in zrepl] + list(reduced):
+        for s in e.free_symbols:
+            uses[s] = uses.get(s, 0) + 1
+    drop = {}
+    kept = []
+    for z, e in zrepl:
+        e = e.xreplace(drop) if drop else e
+        if (uses.get(z, 0) - 1) * sp.count_ops(e) < 2:
+            drop[z] = e
+        else:
+            kept.append((z, e))
+    if drop:
+        reduced = [e.xreplace(drop) for e in reduced]
+    zrepl = kept
+    zdef = dict(zrepl)
+    placed = set()
+    sections = ([], [])
+
+    def place(expr, section):
+        for z in sorted(expr.free_symbols & zdef.keys() - placed, key=lambda s: int(s.name[1:])):
+            if z not in placed:
+                place(zdef[z], section)
+                placed.add(z)
+                sections[section].append((z, zdef[z]))
+
+    for n, ((s, _), e) in enumerate(zip(lines, reduced)):
+        section = 0 if n < len(partials) else 1
+        place(e, section)
+        sections[section].append((s, e))
+    douts = reduced[len(lines):]
+    for d in douts:
+        place(d, 1)
+    dvalues = [(m, kij, d) for (m, kij, _), d in zip(dvalues, douts)]
+    return sections[0], sections[1], dvalues
 
 
 def _inline_single_use(partials, accum, dvalues):
@@ -438,11 +599,17 @@ def _fused_program(model: Model):
 
     1. the joint CSE of the matrices (the same lines as ``matrices``, so the matrices are bit-for-bit
        those of ``matrices``);
-    2. the local partial derivatives of every CSE intermediate and every output with respect to its
-       arguments that depend on parameters, computed once each (not once per parameter) and reduced by a
-       second joint CSE (they depend on the matrix intermediates only);
-    3. the total derivatives ``d x/d p_k = sum_a (d x/d a) (d a/d p_k)`` only for the parameters ``k`` that
-       reach ``x`` (identically-zero derivatives are never formed), then the output derivatives.
+    2. for the derivative graph only, every line split into small nodes (:func:`_split_nodes`: sums in
+       greedy Horner form, compound arguments named ``w*``), so that local partials are mostly atoms (not
+       for a model whose entries are already in Horner form, ``model.compact``);
+    3. the local partial derivatives of every node with respect to its arguments that depend on
+       parameters, computed once each (not once per parameter) and reduced by a second joint CSE;
+    4. vertex elimination, best saving first (:func:`_eliminate_vertices`);
+    5. the total derivatives ``d x/d p_k = sum_a (d x/d a) (d a/d p_k)`` only for the parameters ``k`` that
+       reach ``x`` (identically-zero derivatives are never formed), then the output derivatives (equal
+       ones once);
+    6. one joint CSE over the whole derivative part (:func:`_joint_cse`), then every value read once
+       inlined into its reader.
 
     Returns a dict with ``primal`` [(symbol, expr)], ``partials`` [(symbol, expr)], ``accum``
     [(symbol, expr)], ``values`` (matrix entries, reduced) and ``dvalues`` [(matrix name, (k, i, j), expr)].
@@ -452,7 +619,23 @@ def _fused_program(model: Model):
     dsupport = {pk: {k} for k, pk in enumerate(params)}
     one = {pk: {k: sp.Integer(1)} for k, pk in enumerate(params)}  # d p_k / d p_k
     # local partials of every intermediate and output: collect, then one joint CSE over all of them
-    nodes = [(s, e) for s, e in repl] + [(None, r) for r in reduced]
+    active = set(params)
+    wnames = sp.numbered_symbols("w")
+    wlines = []
+    nodes = []
+    seen = {}
+    # entries the model already writes in Horner form (its compact form) are not split again: measured
+    # fewer operations without (residualized_full 15,936 -> 15,623, offset hinge 20,167 -> 17,917)
+    split = not getattr(model, "compact", None)
+    for s, e in [(s, e) for s, e in repl] + [(None, r) for r in reduced]:
+        new = []
+        if split:
+            e = _split_nodes(e, active, lambda: next(wnames), new, seen)
+        nodes += new + [(s, e)]
+        wlines += new
+        if s is not None:
+            active.add(s)
+            seen.setdefault(e, s)
     local = []
     for s, e in nodes:
         parts = _local_partials(e, dsupport)
@@ -460,24 +643,25 @@ def _fused_program(model: Model):
         if s is not None and parts:
             dsupport[s] = set().union(*(dsupport[a] for a, _ in parts))
     # a partial that contains a matrix intermediate's very expression (cos(beta0), radius**2, ...) uses its name
-    known = {e: s for s, e in repl}
+    known = {e: s for s, e in list(repl) + wlines}
     flat = [g.xreplace(known) for parts in local for _, g in parts]
     prepl, preduced = sp.cse(flat, symbols=sp.numbered_symbols("y"), order="canonical")
     # the linearised graph: node -> {argument: coefficient}; non-atom coefficients get a name
     gnames = sp.numbered_symbols("g")
-    partials = list(prepl)
+    partials = wlines + list(prepl)
 
     def named(expr):
-        if expr.is_Atom:
+        """A coefficient as an atom or a negated atom (a sign folds into the sum that uses it)."""
+        if expr.is_Atom or (-expr).is_Atom:
             return expr
+        sign = -1 if expr.could_extract_minus_sign() else 1
         name = next(gnames)
-        partials.append((name, expr))
-        return name
+        partials.append((name, sign * expr))
+        return sign * name
 
     it = iter(preduced)
     preds = [{a: named(next(it)) for a, _ in parts} for parts in local]
-    for _ in range(2):  # a second pass finds the nodes whose successors were eliminated in the first
-        _eliminate_vertices(nodes, preds, dsupport, named)
+    _eliminate_vertices(nodes, preds, dsupport, set(params), named)
     deriv = dict(one)  # symbol -> {k: derivative symbol or expression}
     accum = []
 
@@ -491,7 +675,10 @@ def _fused_program(model: Model):
         return res
 
     dvalues = []
-    for idx, ((s, e), coeffs) in enumerate(zip(nodes, preds)):
+    out_iter = iter(outs)
+    for (s, e), coeffs in zip(nodes, preds):
+        if s is None:
+            mname, (i, j), _ = next(out_iter)
         if coeffs is None:  # eliminated: its successors use its arguments directly
             continue
         if s is not None:
@@ -506,11 +693,15 @@ def _fused_program(model: Model):
             if dk:
                 deriv[s] = dk
         else:
-            name, (i, j), _ = outs[idx - len(repl)]
             for k, d in total(coeffs):
-                dvalues.append((name, (k, i, j), d))
+                dvalues.append((mname, (k, i, j), d))
     partials = _live(partials, [e for _, e in accum] + [d for *_, d in dvalues])
-    partials, accum, dvalues = _inline_single_use(partials, accum, dvalues)
+    # equal outputs (symmetric entries) are computed once and copied (see generate_derivatives)
+    distinct = [(None, None, d) for d in dict.fromkeys(d for *_, d in dvalues)]
+    partials, accum, dreduced = _joint_cse(partials, accum, distinct)
+    partials, accum, dreduced = _inline_single_use(partials, accum, dreduced)
+    final = {d: r for (*_, d), (*_, r) in zip(distinct, dreduced)}
+    dvalues = [(m, kij, final[d]) for m, kij, d in dvalues]
     # outputs by matrix, in the order M, C, K, B, D and (k, i, j) within each
     dvalues.sort(key=lambda t: (MATRIX_NAMES.index(t[0]), t[1]))
     return dict(outs=outs, primal=list(repl), partials=partials, accum=accum, values=list(reduced),
@@ -534,12 +725,22 @@ def generate_derivatives(model: Model) -> str:
     groups = ([(m, _shape(model, m), mats[m]) for m in MATRIX_NAMES]
               + [(f"d{m}", (n,) + _shape(model, m), ders[m]) for m in MATRIX_NAMES])
     layout = _flat_layout(groups)
-    index = eval(layout["flat_index"])  # noqa: S307  (our own repr of a list of ints)
+    # an output equal to an earlier one (symmetric entries, shared derivatives) is copied, not recomputed
+    first, index, values, is_mat, dup_dst, dup_src = {}, [], [], [], [], []
     n_mat = len(prog["values"])  # the matrix entries come first in the flat layout
+    for k, (i, v) in enumerate(zip(eval(layout["flat_index"]), layout["flat_values"])):  # noqa: S307
+        if v in first:
+            dup_dst.append(i)
+            dup_src.append(first[v])
+        else:
+            first[v] = i
+            index.append(i)
+            values.append(v)
+            is_mat.append(k < n_mat)
     ctx = _common_context(model)
     n_primal = _count_ops([e for _, e in prog["primal"]] + prog["values"])
     n_partials = _count_ops([e for _, e in prog["partials"]])
-    n_accum = _count_ops([e for _, e in prog["accum"]] + [d for *_, d in prog["dvalues"]])
+    n_accum = _count_ops([e for _, e in prog["accum"]] + list(dict.fromkeys(d for *_, d in prog["dvalues"])))
     ctx.update(
         title=f"Matrices and parameter derivatives of M, C, K, B, D of {_title(model)}, fused.",
         description=("Analytic partial derivatives d(matrix)/d(parameter), per unit of each parameter, by forward "
@@ -552,16 +753,21 @@ def generate_derivatives(model: Model) -> str:
         primal=lines(prog["primal"], py),
         partials=lines(prog["partials"], dpy),
         accum=lines(prog["accum"], dpy),
-        flat_index=layout["flat_index"],
+        flat_index=repr(index),
+        dup_dst=repr(dup_dst),
+        dup_src=repr(dup_src),
+        n_dup=len(dup_dst),
         flat_size=layout["flat_size"],
         index_size=len(index),
-        flat_values=[(py if i < n_mat else dpy).doprint(v) for i, v in enumerate(layout["flat_values"])],
+        flat_values=[(py if m else dpy).doprint(v) for m, v in zip(is_mat, values)],
         views_repr=repr(tuple((start, stop, eval(shape)) for _, start, stop, shape in layout["views"])),  # noqa: S307
         return_tuple="M, C, K, B, D, dM, dC, dK, dB, dD",
         c_params=[c.doprint(P[name]) for name in names],
         c_body=lines(prog["primal"], c) + lines(prog["partials"] + prog["accum"], dc),
-        c_stores=[(i, (c if k < n_mat else dc).doprint(v))
-                  for k, (i, v) in enumerate(zip(index, layout["flat_values"]))],
+        c_stores=[(i, (c if m else dc).doprint(v)) for i, m, v in zip(index, is_mat, values)],
+        # the copies: from the variable where the value is one (cheaper than reading the buffer back)
+        c_dups=[(i, dc.doprint(values[index.index(j)]) if values[index.index(j)].is_Symbol else f"out[{j}]")
+                for i, j in zip(dup_dst, dup_src)],
         n_ops=n_primal + n_partials + n_accum,
         n_ops_primal=n_primal,
         n_ops_partials=n_partials,
