@@ -119,9 +119,9 @@ def per_blade_equations(options, terms: str | None = None, pitch_denominator: di
         # the pitch relation's denominator K_theta - Q_tt (no azimuth, no state: checked) is a plain symbol,
         # so the rows stay polynomials in the expansions of the assembly; build() puts it back
         # (pitch_denominator)
-        pitch, inverse = residualized_pitch(lin["theta"], options["pitch_terms"], L.parts["theta"],
-                                            inverse=PITCH_DENOMINATOR_INVERSE)
-        pitch_denominator[PITCH_DENOMINATOR_INVERSE] = 1 / _azimuth_free(1 / inverse)
+        pitch, denominator = residualized_pitch(lin["theta"], options["pitch_terms"], L.parts["theta"],
+                                                inverse=PITCH_DENOMINATOR_INVERSE)
+        pitch_denominator[PITCH_DENOMINATOR_INVERSE] = 1 / _azimuth_free(denominator)
     keys = [k for k in lin if k != "theta"]
     return {k: lin[k].xreplace({dtheta: pitch}) for k in keys}, pitch
 
@@ -219,9 +219,9 @@ def _horner(expr, gens):
 
 
 def _nested(expr):
-    """``expr`` (a polynomial in the coning trig, the offset hinge's geometry and the hub height, as the
-    offset blade's entries are) in nested Horner form in those generators: the same value with fewer
-    operations than the expanded sum, for code generation (the full matrices stay expanded)."""
+    """``expr`` (an entry written with the named definitions: a polynomial in the coning trig, the offset
+    hinge's geometry and the hub height) in nested Horner form in those generators: the same value with
+    fewer operations than the expanded sum, for code generation (the full matrices stay expanded)."""
     from .symbols import beta0, h_hub, hinge_e, hinge_L
 
     return _horner(sp.expand(expr), (sp.cos(beta0), sp.sin(beta0), hinge_L, hinge_e, h_hub))
@@ -244,7 +244,8 @@ def build(model, terms: str | None = None, verbose: bool = False) -> Model:
     if terms is not None:
         spec = declared.ModelSpec(spec.name, spec.description, {**spec.options, "pitch_terms": terms})
     options = spec.resolved()
-    if options.get("flap_hinge", "centre_spring") == "offset":
+    offset = options.get("flap_hinge", "centre_spring") == "offset"
+    if offset:
         # the recoil first moment, the translating airframe's centre of mass and the flexure springs are
         # written for the centre-spring blade; refuse rather than mix the two geometries
         clash = [f"{k} = {options[k]}" for k, v in (("airframe", "roll_pitch"), ("seat_output", "roll"))
@@ -322,7 +323,6 @@ def build(model, terms: str | None = None, verbose: bool = False) -> Model:
             B[i, j] = bb[j] / scale
     simplify = lambda x: sp.factor_terms(sp.expand(x))  # noqa: E731
     M, C, K, B = (mat.applyfunc(simplify) for mat in (M, C, K, B))
-    offset = options.get("flap_hinge", "centre_spring") == "offset"
     compact, definitions = {}, ()
     composites = OFFSET_COMPOSITES if offset else {}
     if pitch_denominator or composites:
@@ -348,14 +348,14 @@ def build(model, terms: str | None = None, verbose: bool = False) -> Model:
             dk = pitch_change_stiffness(I_hinge, I_hinge) / (I_beta * Omega**2)
             dk_compact = pitch_change_stiffness(hinge_I, hinge_I) / (I_beta * Omega**2)
         else:
-            dk = pitch_change_stiffness() / (I_beta * Omega**2)
+            dk = dk_compact = pitch_change_stiffness() / (I_beta * Omega**2)
         rows = (("beta_1c", "beta_1s"), ("zeta_1c", "zeta_1s"))
         for a, b_ in ((0, 0), (0, 1), (1, 0), (1, 1)):
             for harmonic in (0, 1):
                 ij = states.index(rows[a][harmonic]), states.index(rows[b_][harmonic])
                 K[ij] += dk[a, b_]
                 if compact:
-                    compact["K"][ij] += dk_compact[a, b_] if offset else dk[a, b_]
+                    compact["K"][ij] += dk_compact[a, b_]
     # lateral seat acceleration y = coeff * d2(ax)/dt2 (+ R d2(yt)/dt2) = R Omega^2 D q''
     acc = sp.expand(kin.seat_lateral_acceleration(translate))
     D = sp.zeros(1, n)

@@ -85,9 +85,9 @@ class _DerivativeTerms:
     """Printing of the derivative part of the fused program (local partials, accumulation, derivative outputs),
     shared by the Python and the C printer so that both run the same operations in the same order.
 
-    Not used for the matrices (their text, hence their values, stay those of ``matrices``). Two rewrites that
-    save operations: a sum starts with a positive term where it has one (``b - a``, not ``-a + b``: no
-    negation), and a small integer power of a symbol is a product (``x*x``, not a call of ``pow``).
+    Not used for the matrices (their text, hence their values, stay those of ``matrices``). One rewrite that
+    saves operations: a sum starts with a positive term where it has one (``b - a``, not ``-a + b``: no
+    negation). Small integer powers of a symbol are products in every printer (:func:`_integer_power`).
     """
 
     def _print_Add(self, expr, order=None):
@@ -97,20 +97,9 @@ class _DerivativeTerms:
         terms.insert(0, terms.pop(first))
         return super()._print_Add(sp.Add(*terms, evaluate=False), order="none")
 
-    def _power_product(self, expr):
-        base, exp = expr.as_base_exp()
-        if base.is_Symbol and exp.is_Integer and 2 <= abs(int(exp)) <= 4:
-            prod = "*".join([self._print(base)] * abs(int(exp)))
-            return f"({prod})" if exp > 0 else f"(1.0/({prod}))"
-        return None
-
 
 class DerivativePrinter(_DerivativeTerms, ModelPrinter):
     """Python printer of the derivative part of the fused program (see :class:`_DerivativeTerms`)."""
-
-    def _print_Pow(self, expr, rational=False):
-        prod = self._power_product(expr)
-        return prod if prod is not None else super()._print_Pow(expr, rational=rational)
 
 
 def inputs_hash() -> str:
@@ -325,10 +314,6 @@ class KernelPrinter(C99CodePrinter):
 class DerivativeKernelPrinter(_DerivativeTerms, KernelPrinter):
     """C99 printer of the derivative part of the fused program (the same operations as
     :class:`DerivativePrinter`)."""
-
-    def _print_Pow(self, expr):
-        prod = self._power_product(expr)
-        return prod if prod is not None else super()._print_Pow(expr)
 
 
 def _local_partials(expr, dsupport):
@@ -626,7 +611,7 @@ def _fused_program(model: Model):
     seen = {}
     # entries the model already writes in Horner form (its compact form) are not split again: measured
     # fewer operations without (residualized_full 15,936 -> 15,623, offset hinge 20,167 -> 17,917)
-    split = not getattr(model, "compact", None)
+    split = not model.compact
     for s, e in [(s, e) for s, e in repl] + [(None, r) for r in reduced]:
         new = []
         if split:
@@ -726,12 +711,13 @@ def generate_derivatives(model: Model) -> str:
               + [(f"d{m}", (n,) + _shape(model, m), ders[m]) for m in MATRIX_NAMES])
     layout = _flat_layout(groups)
     # an output equal to an earlier one (symmetric entries, shared derivatives) is copied, not recomputed
-    first, index, values, is_mat, dup_dst, dup_src = {}, [], [], [], [], []
+    first, index, values, is_mat, dup_dst, dup_src, dup_values = {}, [], [], [], [], [], []
     n_mat = len(prog["values"])  # the matrix entries come first in the flat layout
     for k, (i, v) in enumerate(zip(eval(layout["flat_index"]), layout["flat_values"])):  # noqa: S307
         if v in first:
             dup_dst.append(i)
             dup_src.append(first[v])
+            dup_values.append(v)
         else:
             first[v] = i
             index.append(i)
@@ -766,8 +752,7 @@ def generate_derivatives(model: Model) -> str:
         c_body=lines(prog["primal"], c) + lines(prog["partials"] + prog["accum"], dc),
         c_stores=[(i, (c if m else dc).doprint(v)) for i, m, v in zip(index, is_mat, values)],
         # the copies: from the variable where the value is one (cheaper than reading the buffer back)
-        c_dups=[(i, dc.doprint(values[index.index(j)]) if values[index.index(j)].is_Symbol else f"out[{j}]")
-                for i, j in zip(dup_dst, dup_src)],
+        c_dups=[(i, dc.doprint(v) if v.is_Symbol else f"out[{j}]") for i, j, v in zip(dup_dst, dup_src, dup_values)],
         n_ops=n_primal + n_partials + n_accum,
         n_ops_primal=n_primal,
         n_ops_partials=n_partials,

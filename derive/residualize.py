@@ -99,10 +99,10 @@ def driving_moment(q_theta, terms: str = "displacement", parts=None):
 def residualized_pitch(q_theta, terms: str = "displacement", parts=None, inverse=None):
     """The statically residualized pitch perturbation (see the module docstring).
 
-    With a symbol ``inverse``, returns ``(pitch, 1 / (K_theta - Q_tt))`` where ``pitch`` holds ``inverse``
-    in place of that factor (the assembly keeps it plain, docs/model.md sec. 12).
+    With a symbol ``inverse``, returns ``(pitch, K_theta - Q_tt)`` where ``pitch`` holds ``inverse`` in place
+    of ``1 / (K_theta - Q_tt)`` (the assembly keeps it plain, docs/model.md sec. 12).
     """
     q_q, q_tt = driving_moment(q_theta, terms, parts)
     if inverse is None:
         return (K_theta * rigid_pitch() + q_q) / (K_theta - q_tt)
-    return (K_theta * rigid_pitch() + q_q) * inverse, 1 / (K_theta - q_tt)
+    return (K_theta * rigid_pitch() + q_q) * inverse, K_theta - q_tt
