@@ -21,7 +21,7 @@ from . import models as declared
 from .blade import STATE_SYMBOLS, blade_loads
 from .flexure import pitch_change_stiffness
 from .multiblade import MBC_SYMBOLS, average_over_azimuth, cyclic_substitution
-from .residualize import residualized_pitch, rigid_pitch
+from .residualize import residualized_pitch, rigid_pitch, structural_correction
 from .symbols import (I_beta, I_xx, I_yy, INPUT_SYMBOLS, K_theta, N_b, OFFSET_COMPOSITES, Omega, R, dtheta, psi)
 
 #: generalised-coordinate symbols of the 6-DOF model, in order: (value, rate, acceleration)
@@ -119,8 +119,17 @@ def per_blade_equations(options, terms: str | None = None, pitch_denominator: di
         # the pitch relation's denominator K_theta - Q_tt (no azimuth, no state: checked) is a plain symbol,
         # so the rows stay polynomials in the expansions of the assembly; build() puts it back
         # (pitch_denominator)
+        correction = 0
+        if options.get("pitch_moment") == "structural":
+            # the flexure's steady flap moment from its spring, not from the loads it balances (the trim
+            # flap equation's residual times the lag; zero at a consistent trim; docs/model.md sec. 7)
+            from .symbols import K_beta, K_beta_offset_plain
+
+            offset = options.get("flap_hinge", "centre_spring") == "offset"
+            correction = structural_correction(_azimuth_free(sp.expand(L.trim["b"]), "the trim flap moment"),
+                                               K_beta_offset_plain if offset else K_beta)
         pitch, denominator = residualized_pitch(lin["theta"], options["pitch_terms"], L.parts["theta"],
-                                                inverse=PITCH_DENOMINATOR_INVERSE)
+                                                inverse=PITCH_DENOMINATOR_INVERSE, correction=correction)
         pitch_denominator[PITCH_DENOMINATOR_INVERSE] = 1 / _azimuth_free(denominator)
     keys = [k for k in lin if k != "theta"]
     return {k: lin[k].xreplace({dtheta: pitch}) for k in keys}, pitch
@@ -130,16 +139,16 @@ def per_blade_equations(options, terms: str | None = None, pitch_denominator: di
 PITCH_DENOMINATOR_INVERSE = sp.Symbol("pitch_denominator_inverse", real=True)
 
 
-def _azimuth_free(expr):
+def _azimuth_free(expr, what: str = "the pitch self-coupling Q_tt"):
     """``expr`` (a polynomial in cos psi, sin psi) at psi = 0, after checking exactly that it does not depend on
     psi (its difference from that value vanishes modulo cos^2 + sin^2 - 1) nor on a state."""
     if expr.free_symbols & {s for v in STATE_SYMBOLS.values() for s in v}:
-        raise AssertionError("the pitch self-coupling Q_tt depends on a state")
+        raise AssertionError(f"{what} depends on a state")
     c, s = sp.Dummy("c"), sp.Dummy("s")
     value = expr.xreplace({psi: 0})
     diff = sp.expand((expr - value).xreplace({sp.cos(psi): c, sp.sin(psi): s}))
     if psi in diff.free_symbols or (diff != 0 and sp.reduced(diff, [c**2 + s**2 - 1], c, s)[1] != 0):
-        raise AssertionError("the pitch self-coupling Q_tt depends on the azimuth")
+        raise AssertionError(f"{what} depends on the azimuth")
     return value
 
 

@@ -67,7 +67,18 @@ def _coefficient_functions():
     eqs = {k: coeffs(L.linear[k]) for k in ("b", "z", "ax", "ay")}
     pitch = {part: coeffs(L.parts["theta"][part]) for part in ("inertial", "aero")}
     k_theta = sp.lambdify(PARAMETER_SYMBOLS, K_theta)
-    return eqs, pitch, k_theta
+    # the trim flap moment of the loads (for pitch_moment = structural: derive.residualize.structural_correction)
+    trim_flap = sp.lambdify(args, sp.expand(L.trim["b"]), "numpy")
+    return eqs, pitch, k_theta, trim_flap
+
+
+def structural_lag_moment(params, psi_k: float = 0.0) -> float:
+    """``pitch_moment = "structural"`` minus ``"loads"`` per unit lag displacement, per blade (N m/rad): the trim
+    flap equation's residual (trim flap moment of the loads less K_beta (beta0 - precone); zero at a
+    consistent trim; :func:`derive.residualize.structural_correction`)."""
+    trim_flap = _coefficient_functions()[3]
+    k_beta = params.blade_flap_inertia * params.omega**2 * (params.nu_beta**2 - 1)
+    return float(trim_flap(*params.matrix_vector(), psi_k)) - k_beta * (params.beta0 - params.precone)
 
 
 def mbc_map(psi_k: float, omega: float) -> np.ndarray:
@@ -88,7 +99,7 @@ def mbc_map(psi_k: float, omega: float) -> np.ndarray:
 
 
 def numeric_blade_sum(params, residualize: bool, weight=None, psi0: float = 0.0,
-                      anti_torque: float | None = None, blade_stiffness=None):
+                      anti_torque: float | None = None, blade_stiffness=None, structural: bool = False):
     """M, C, K, B from an explicit sum over the N_b blades at azimuth ``psi0`` (numeric path).
 
     Parameters
@@ -103,10 +114,14 @@ def numeric_blade_sum(params, residualize: bool, weight=None, psi0: float = 0.0,
     blade_stiffness : array_like (2, 2), optional
         An extra root-spring matrix on (flap, lag) of every blade (N m/rad), added to the derived springs;
         internal to blade and hub, so it acts on the blade rows only (used by :mod:`derive.lag_study`).
+    structural : bool
+        The displacement-driven pitching moment through the flexure's steady flap moment (model option
+        ``pitch_moment = structural``; applied where ``weight`` keeps the lag displacement of both parts).
     """
     from rpcsym.generated import rigid
 
-    eqs, pitch, k_theta = _coefficient_functions()
+    eqs, pitch, k_theta, _ = _coefficient_functions()
+    lag_correction = structural_lag_moment(params) if structural and residualize else 0.0
     weight = TERM_SETS["displacement (default)"] if weight is None else weight
     pv = list(params.matrix_vector())
     nb, om = int(params.n_blades), params.omega
@@ -124,6 +139,7 @@ def numeric_blade_sum(params, residualize: bool, weight=None, psi0: float = 0.0,
             qa = np.array(pitch["aero"](*pv, ps), dtype=float)
             qq = np.zeros(14)
             qq[:12] = [weight("inertial", j) * qi[j] + weight("aero", j) * qa[j] for j in range(12)]
+            qq[3] += weight("inertial", 3) * weight("aero", 3) * lag_correction
             dth = (kt * rigid_pitch + qq) / (kt - qi[12] - qa[12])
         else:
             dth = rigid_pitch
@@ -245,6 +261,11 @@ class Variant:
         Calibration ranges that replace those of ``rpcsym.analysis.calibrate.CALIBRATED``.
     seat : str
         Seat output (option ``seat_output``): ``"roll+recoil"`` (the nominal) or ``"roll"``.
+    moment : str
+        Option ``pitch_moment``: ``"structural"`` (the nominal) or ``"loads"`` (docs/model.md sec. 7).
+    dampers : bool
+        Calibrate to the paper's two lag damper figures too (``rpcsym.analysis.calibrate.DAMPER_TARGETS``, as
+        ``rpcsym calibrate`` does since docs/model.md sec. 9); ``False``: Table 3 only (the earlier procedure).
     """
 
     name: str
@@ -258,6 +279,8 @@ class Variant:
     retrim: bool = False
     bounds: dict = field(default_factory=dict)
     seat: str = "roll+recoil"
+    moment: str = "structural"
+    dampers: bool = True
 
 
 def flexure_springs(params, nr: tuple) -> tuple[float, float]:
@@ -303,8 +326,11 @@ def matrices(params, variant: Variant):
 
     from rpcsym.generated import seat_roll_only
 
+    if variant.moment not in ("structural", "loads"):
+        raise ValueError(f"moment must be structural or loads, got {variant.moment!r}")
     M, C, K, B = numeric_blade_sum(params, variant.residualize, TERM_SETS[variant.terms],
-                                   blade_stiffness=extra_stiffness(params, variant))
+                                   blade_stiffness=extra_stiffness(params, variant),
+                                   structural=variant.moment == "structural")
     # the output row depends on the seat option only (the same in every 6-DOF model with that option)
     seat_model = rigid if variant.seat == "roll+recoil" else seat_roll_only
     D = seat_model.matrices(params.vector(seat_model.PARAMETERS))[4]
@@ -399,6 +425,7 @@ def metrics(params, variant: Variant) -> dict:
     (gd, dd, fd), _ = pilot_minimum(p.replace(lag_damping=2.7e-2), variant)
     out["min_damped"] = (gd, dd, fd)
     out["damper_gain_pct"] = 100 * (gd / g - 1)
+    out["dampers"] = tuple(lag_mode(p.replace(lag_damping=c), variant)[1] for c in (1.35e-2, 2.7e-2))
     deg = math.radians(0.5)
     out["dirs"] = {
         "beta0+0.5deg": lag_mode(p.replace(beta0=p.beta0 + deg), variant)[1],
@@ -423,6 +450,8 @@ def fit(variant: Variant, base=None, names=None):
     import rpcsym
     from rpcsym.analysis.calibrate import CALIBRATED, LAG_REGRESSIVE_WEIGHT
 
+    from rpcsym.analysis.calibrate import DAMPER_TARGETS, DAMPER_WEIGHT
+
     base = prepare(variant, base)
     names = list(CALIBRATED) if names is None else list(names)
     ranges = {**CALIBRATED, **variant.bounds}
@@ -430,8 +459,13 @@ def fit(variant: Variant, base=None, names=None):
     hi = np.array([ranges[n][1] for n in names])
 
     def fun(x):
-        r = table_residuals(base.replace(**dict(zip(names, x))), variant, True)
+        p = base.replace(**dict(zip(names, x)))
+        r = table_residuals(p, variant, True)
         r["lag_regressive.damping"] *= LAG_REGRESSIVE_WEIGHT
+        if variant.dampers:
+            for damper, target, tol in DAMPER_TARGETS:
+                z = lag_mode(p.replace(lag_damping=damper), variant)[1]
+                r[f"damper {damper}"] = DAMPER_WEIGHT * (10.0 if math.isnan(z) else (z - target) / tol)
         return np.array(list(r.values()))
 
     best = None
@@ -467,13 +501,15 @@ def format_row(m: dict) -> str:
     arrows = " ".join(f"{100 * dd[k]:.2f}{'' if ok else '(x)'}" for k, ok in dirs.items())
     return (f"| {m['name']} | {m['ok']}/10 | {m.get('ok2', '-')}/10 | {m['lag'][0]:.3f} Hz {100 * z:.2f} % | "
             f"{m['coupling_rad_s'][0]:.2f} / {m['coupling_rad_s'][1]:.2f} | {m['peak_db']:.1f} | {g:.2f} / {1000 * d:.0f} ms / {f:.2f} Hz | {m['g0']:.2f} | "
-            f"{m['damper_gain_pct']:+.1f} % ({m['min_damped'][2]:.2f} Hz) | {arrows} |")
+            f"{m['damper_gain_pct']:+.1f} % ({m['min_damped'][2]:.2f} Hz) | "
+            f"{100 * m['dampers'][0]:.2f} / {100 * m['dampers'][1]:.2f} | {arrows} |")
 
 
 HEADER = ("| candidate | T3 within tol. | T2 within tol. | lag regressive | body coupling rad/s (reg. / prog.) | peak over background dB | "
           "pilot-1 min (G / delay / freq) | G_crit(0) | min change with lag_damping 2.7e-2 | "
+          "lag reg. damping % at lag_damping 1.35e-2 / 2.7e-2 (paper 4.59 / 6.98) | "
           "lag reg. damping % at beta0 +0.5 deg / theta0 +0.5 deg / Lock -10 % ((x): against the paper) |\n"
-          "|---|---|---|---|---|---|---|---|---|---|")
+          "|---|---|---|---|---|---|---|---|---|---|---|")
 
 #: uniform-cantilever Southwell estimate of the non-rotating first flap and lag frequencies (/rev):
 #: nu^2 = nu_NR^2 + K_S with K_S = 1.193 (flap) and 0.193 (lag) at nu_beta = 1.117, nu_zeta = 0.677
@@ -482,8 +518,29 @@ _MH2 = 4 * 27.3 * 1.48**2  # blade masses at the hub, about the centre of mass (
 _R1 = dict(coupling=1.0, springs="flexure", angle="station")
 _N0 = dict(coupling=1.0, springs="flexure", angle="data")  # the nominal model (docs/model.md sec. 16.6, 17)
 
-#: the candidates of the term study (each recalibrated to Table 3 by :func:`study`)
-CANDIDATES = (
+#: the earlier procedure (docs/model.md sec. 17 tables A-F): loads form, Table 3 only, the earlier ranges
+_LEGACY = dict(moment="loads", dampers=False,
+               bounds={"lag_hinge_offset": (0.10, 0.20), "lag_structural_damping": (0.005, 0.04)})
+
+
+def _legacy(v: Variant) -> Variant:
+    return dataclasses.replace(v, **{k: (dict(_LEGACY["bounds"], **v.bounds) if k == "bounds" else x)
+                                     for k, x in _LEGACY.items()})
+
+
+#: the rows of docs/model.md sec. 7 and 17 "S": the structural form, calibrated with the damper figures
+STRUCTURAL_CANDIDATES = (
+    Variant("S0 nominal: structural pitching moment, Table 3 + damper figures (data file)", **_N0),
+    Variant("S1 nominal, rigid chain (Table 2 model, no refit)", residualize=False, **_N0),
+    Variant("S2 loads form, Table 3 + damper figures", moment="loads", **_N0),
+    Variant("S3 structural, Table 3 only, lag hinge in [0.1, 0.2] (the earlier procedure)", **_N0, dampers=False,
+            bounds={"lag_hinge_offset": (0.10, 0.20)}),
+    Variant("S4 structural + Padfield airframe inertias (1433, 4973)", **_N0, changes=dict(ixx=1433.0, iyy=4973.0)),
+)
+
+#: the candidates of the term study (each recalibrated to Table 3 by :func:`study`); the rows before
+#: STRUCTURAL_CANDIDATES use the earlier procedure (:data:`_LEGACY`)
+_CANDIDATES_LEGACY = (
     Variant("N0 nominal: R=1 flexure springs, flexure pitch theta0 + 0.0837 rad (data file)", **_N0),
     Variant("N1 nominal, rigid chain (Table 2 model, no refit)", residualize=False, **_N0),
     Variant("N2 nominal with the seat output from the roll acceleration only", **_N0, seat="roll"),
@@ -519,6 +576,44 @@ CANDIDATES = (
             changes=dict(blade_flap_inertia=231.7, lock_number=5.08)),
     Variant("F3 nominal + Padfield airframe inertias (1433, 4973)", **_N0, changes=dict(ixx=1433.0, iyy=4973.0)),
 )
+CANDIDATES = STRUCTURAL_CANDIDATES + tuple(_legacy(v) for v in _CANDIDATES_LEGACY)
+
+
+#: docs/model.md sec. 17 "H": where the lag regressive mode's damping comes from without structural damping;
+#: (label, parameter changes, hover retrim) applied to the data file with lag_structural_damping = 0
+AERODYNAMIC_LAG_CANDIDATES = (
+    ("nominal data, no structural lag damping", {}, False),
+    ("airframe held (Ixx = Iyy = 1e9)", dict(ixx=1e9, iyy=1e9), False),
+    ("no induced-drag terms (theta0 = inflow = 0)", dict(theta0=0.0, inflow=0.0), False),
+    ("no profile drag (c_d = 0)", dict(profile_drag=0.0), False),
+    ("profile drag x 3 (c_d = 0.0246)", dict(profile_drag=3 * 0.00820036), False),
+    ("hub at the centre of mass (hub_height = 0: no hub-height shear path)", dict(hub_height=0.0), False),
+    ("precone 2.5 deg (hover retrim)", dict(precone=math.radians(2.5)), True),
+    ("flexure pitch offset 0 (flexure at the collective)", dict(flexure_pitch_offset=0.0), False),
+    ("flexure lag frequency 0.70 /rev (stiffer root in lag)", dict(flexure_lag_frequency=0.70), False),
+    ("no flap-lag coupling of the flexure (R = 0)", dict(flexure_coupling=0.0), False),
+    ("Lock number + 10 %", dict(lock_number=1.1 * 5.3624), False),
+)
+
+
+def aerodynamic_lag_damping(base=None) -> list[tuple[str, float, float, float]]:
+    """Lag regressive damping (fraction) without structural lag damping, for each of
+    :data:`AERODYNAMIC_LAG_CANDIDATES`: ``(label, rigid chain, residualized, residualized with Pitt-Peters
+    inflow)`` (numeric blade sum for the first two, the generated ``pitt_peters`` model for the third)."""
+    import rpcsym
+    from rpcsym.model.hover_trim import apply_trim
+
+    base = (rpcsym.bo105() if base is None else base).replace(lag_structural_damping=0.0)
+    nominal = Variant("nominal", **_N0)
+    rows = []
+    for label, changes, retrim in AERODYNAMIC_LAG_CANDIDATES:
+        p = base.replace(**changes)
+        p = apply_trim(p) if retrim else p
+        rigid = lag_mode(p, dataclasses.replace(nominal, residualize=False))[1]
+        resid = lag_mode(p, nominal)[1]
+        mode = rpcsym.Rotorcraft(p, model="pitt_peters").modes().get_label("lag_regressive")
+        rows.append((label, rigid, resid, math.nan if mode is None else mode.damping))
+    return rows
 
 
 def main(argv=None) -> int:
@@ -527,8 +622,16 @@ def main(argv=None) -> int:
     parser = argparse.ArgumentParser(prog="python -m derive.lag_study", description=__doc__)
     parser.add_argument("--no-refit", action="store_true", help="measure with the nominal calibration")
     parser.add_argument("--only", nargs="*", help="candidates whose name contains one of these words")
+    parser.add_argument("--aerodynamic", action="store_true",
+                        help="only the table of the lag damping without structural damping (docs/model.md sec. 17 H)")
     args = parser.parse_args(argv)
     base = rpcsym.bo105()
+    if args.aerodynamic:
+        print("| candidate (lag_structural_damping = 0) | rigid chain % | residualized % | residualized, Pitt-Peters % |\n"
+              "|---|---|---|---|")
+        for label, a, b, c in aerodynamic_lag_damping(base):
+            print(f"| {label} | {100 * a:.2f} | {100 * b:.2f} | {100 * c:.2f} |", flush=True)
+        return 0
     print(HEADER)
     cal = []
     for v in CANDIDATES:

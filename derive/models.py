@@ -71,6 +71,13 @@ OPTIONS: Mapping[str, Option] = MappingProxyType({o.name: o for o in (
                            "aerodynamic_displacement", "lag_displacement"), "displacement", "assembly",
            "which parts of the moment about the feathering axis drive the residualized pitch "
            "(derive/residualize.py TERM_SETS)", applies={"pitch": ("residualized",)}),
+    Option("pitch_moment", ("structural", "loads"), "structural", "assembly",
+           "structural: the displacement-driven pitching moment through the flexure's constitutive steady "
+           "flap moment K_beta (beta0 - precone) (equal to loads at a consistent trim); loads: through the trim "
+           "loads it balances (derive/residualize.py)",
+           applies={"pitch": ("residualized",),
+                    "pitch_terms": ("displacement", "full", "displacement_rates", "lag_displacement")},
+           parameters={"structural": ("precone",)}),
     Option("seat_output", ("roll", "roll+recoil"), "roll+recoil", "assembly",
            "roll: seat height x roll acceleration; roll+recoil: plus the airframe's lateral recoil from the "
            "rotor's in-plane centre-of-mass motion by momentum conservation (with airframe translation: the "
@@ -118,10 +125,14 @@ MODELS: tuple[ModelSpec, ...] = (
               "seat = roll + recoil",
               {"pitch": "rigid"}),
     ModelSpec("residualized", "Table 3 model: statically residualized blade pitch, displacement-"
-              "driven pitching moments, pitched root flexure, 6 DOF, uniform inflow, seat = roll + recoil",
+              "driven pitching moments through the flexure's steady flap moment, pitched root flexure, 6 DOF, "
+              "uniform inflow, seat = roll + recoil",
               {"pitch": "residualized"}),
     ModelSpec("residualized_full", "Table 3 model with every pitching-moment term (rates and accelerations "
               "too) in the residualized pitch", {"pitch": "residualized", "pitch_terms": "full"}),
+    ModelSpec("residualized_loads", "Table 3 model with the displacement-driven pitching moment through the trim "
+              "loads instead of the flexure's steady flap moment (equal at a consistent trim; the nominal form "
+              "before docs/model.md sec. 7's structural reading)", {"pitch": "residualized", "pitch_moment": "loads"}),
     ModelSpec("seat_roll_only", "Table 3 model; seat output from the roll acceleration only (without the "
               "airframe's lateral recoil from the rotor's in-plane centre-of-mass motion)", {"seat_output": "roll"}),
     ModelSpec("pitt_peters", "Table 3 model with Pitt-Peters dynamic inflow in hover (cyclic inflow states)",
@@ -135,11 +146,13 @@ MODELS: tuple[ModelSpec, ...] = (
               "docs/model.md sec. 17", {"pitch": "residualized", "flap_lag_coupling": "none", "seat_output": "roll"}),
     ModelSpec("residualized_offset_hinge", "Table 3 model with an equivalent flap hinge offset (coincident "
               "flap and lag hinges at flap_hinge_offset R, the root flexure at the hinges) instead of the centre "
-              "spring; seat output from the roll acceleration only (docs/model.md sec. 16.7)",
-              {"pitch": "residualized", "flap_hinge": "offset", "seat_output": "roll"}),
+              "spring; seat output from the roll acceleration only; pitching moment through the trim loads "
+              "(docs/model.md sec. 16.7)",
+              {"pitch": "residualized", "flap_hinge": "offset", "seat_output": "roll", "pitch_moment": "loads"}),
     ModelSpec("residualized_offset_hinge_uncoupled", "The offset-hinge model without the structural flap-lag "
               "coupling of the root flexure (docs/model.md sec. 16.7)",
-              {"pitch": "residualized", "flap_hinge": "offset", "flap_lag_coupling": "none", "seat_output": "roll"}),
+              {"pitch": "residualized", "flap_hinge": "offset", "flap_lag_coupling": "none", "seat_output": "roll",
+               "pitch_moment": "loads"}),
 )
 
 #: The model the runtime uses when none is named.

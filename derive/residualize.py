@@ -29,13 +29,29 @@ docs/model.md sec. 7), one entry of :data:`TERM_SETS`:
 
 Rates and accelerations are those of the mechanical coordinates; an inflow state (lambda = nu') is an
 aerodynamic state, not a rate, and its term is kept by every set that keeps aerodynamic displacement terms.
+
+How the displacement-driven moment is written is the model option ``pitch_moment`` (docs/model.md sec. 7):
+
+* ``"structural"`` (default): through the flexure's constitutive steady flap moment. The lagged blade's
+  moment about the feathering axis is minus the steady flap bending moment at the lag hinge times the lag
+  displacement; by the flap equilibrium of the blade that moment is the root spring's K_beta (beta0 -
+  precone) less the moments of the loads inboard of the lag hinge and of the hinge-offset shear. The loads
+  form computes the first part from the loads it balances (lift and centrifugal moments about the flap
+  hinge); the structural form takes it from the spring. Their difference is exactly the residual of the
+  trim flap equation times the lag displacement (:func:`structural_correction`): zero at a consistent
+  trim, so both forms give the same matrices there and differ in their parameter derivatives (a change of
+  theta0, beta0 or the Lock number with the trim frozen). The in-plane (lag) moment acting through the flap
+  displacement is the same in both forms: the trim lag is zero and the lag spring's preload *is* the steady
+  in-plane moment (docs/model.md sec. 5), so its equilibrium holds identically.
+* ``"loads"``: the moments of the trim loads as they come (the form before docs/model.md sec. 7's
+  structural reading; a near-cancelling pair of lift and centrifugal moments).
 """
 from __future__ import annotations
 
 import sympy as sp
 
 from .blade import STATE_SYMBOLS
-from .symbols import K_pbeta, K_pzeta, K_theta, dtheta, psi, theta_1c, theta_1s
+from .symbols import K_pbeta, K_pzeta, K_theta, beta0, beta_precone, dtheta, psi, theta_1c, theta_1s
 
 #: name -> (parts of Q_theta kept, derivative orders of the mechanical coordinates kept, coordinates kept or
 #: None for all); parts: "inertial" and/or "aero"; orders: 0 displacement, 1 rate, 2 acceleration
@@ -96,13 +112,41 @@ def driving_moment(q_theta, terms: str = "displacement", parts=None):
     return rest, q_tt
 
 
-def residualized_pitch(q_theta, terms: str = "displacement", parts=None, inverse=None):
+#: the term sets whose driving moment keeps the lag displacement term of both parts (``pitch_moment`` applies)
+STRUCTURAL_TERM_SETS = tuple(k for k, (kept, orders, coords) in TERM_SETS.items()
+                             if kept == ("inertial", "aero") and 0 in orders and (coords is None or "z" in coords))
+
+
+def structural_correction(trim_flap_moment, flap_spring):
+    """``pitch_moment = "structural"`` minus ``"loads"``: the trim flap equation's residual times the lag.
+
+    Parameters
+    ----------
+    trim_flap_moment : sympy expression
+        The steady generalised force of the flap coordinate of one blade (moment of the trim loads about the
+        flap hinge, N m; independent of the azimuth in hover).
+    flap_spring : sympy expression
+        The flap root spring (N m/rad); its steady moment is ``flap_spring (beta0 - precone)``.
+
+    Returns
+    -------
+    sympy expression
+        ``(trim_flap_moment - flap_spring (beta0 - precone)) zeta`` (zeta the blade's lag displacement):
+        zero at a consistent trim (see the module docstring).
+    """
+    z0 = STATE_SYMBOLS["z"][0]
+    return (trim_flap_moment - flap_spring * (beta0 - beta_precone)) * z0
+
+
+def residualized_pitch(q_theta, terms: str = "displacement", parts=None, inverse=None, correction=0):
     """The statically residualized pitch perturbation (see the module docstring).
 
     With a symbol ``inverse``, returns ``(pitch, K_theta - Q_tt)`` where ``pitch`` holds ``inverse`` in place
-    of ``1 / (K_theta - Q_tt)`` (the assembly keeps it plain, docs/model.md sec. 12).
+    of ``1 / (K_theta - Q_tt)`` (the assembly keeps it plain, docs/model.md sec. 12). ``correction`` is added
+    to the driving moment (:func:`structural_correction` for ``pitch_moment = "structural"``).
     """
     q_q, q_tt = driving_moment(q_theta, terms, parts)
+    q_q = q_q + correction
     if inverse is None:
         return (K_theta * rigid_pitch() + q_q) / (K_theta - q_tt)
     return (K_theta * rigid_pitch() + q_q) * inverse, K_theta - q_tt

@@ -58,6 +58,7 @@ nu_zeta_flex = P["flexure_lag_frequency"]
 theta_flex_offset = P["flexure_pitch_offset"]
 sigma = P["solidity"]
 e_beta_hat = P["flap_hinge_offset"]
+beta_precone = P["precone"]
 
 # ---- derived quantities (expressions of the parameters) ------------------------------------------
 #: lag hinge offset (m)

@@ -196,3 +196,36 @@ def test_declared_flexure_derivatives_match_central_differences():
         for k, (a, b) in enumerate(zip(mod.matrices(xp), mod.matrices(xm))):
             fd = (a - b) / (2 * h)
             np.testing.assert_allclose(d[k][i], fd, rtol=1e-5, atol=1e-7 * max(1.0, np.abs(fd).max()))
+
+
+_FROZEN_TRIM = [{"theta0": 0.135344 + math.radians(0.5)}, {"lock_number": 0.9 * 5.3624}, {"beta0": 0.04, "precone": 0.01}]
+
+
+@pytest.mark.parametrize("change", _FROZEN_TRIM)
+@pytest.mark.parametrize("model, structural", [("residualized", True), ("residualized_loads", False)])
+def test_pitch_moment_forms_equal_the_study_path(change, model, structural):
+    """Both forms of the residualized pitch's displacement moment (option pitch_moment, docs/model.md sec. 7),
+    generated vs the numeric blade sum, where they differ: with the trim frozen (flap equation out of balance)."""
+    import importlib
+
+    p = rpcsym.bo105().replace(**change)
+    a = _declared(p, importlib.import_module(f"rpcsym.generated.{model}"))
+    kb, kz = L.flexure_springs(p, (p.flexure_flap_frequency, p.flexure_lag_frequency))
+    extra = L.flexure_stiffness(kb, kz, p.theta0 + p.flexure_pitch_offset, p.flexure_coupling) - np.diag([kb, kz])
+    M, C, K, B = L.numeric_blade_sum(p, True, L.TERM_SETS["displacement (default)"], blade_stiffness=extra,
+                                     structural=structural)
+    for x, y in zip(a[:4], (M, C, K, B)):
+        np.testing.assert_allclose(x, y, rtol=1e-9, atol=1e-11 * np.abs(y).max())
+
+
+@pytest.mark.parametrize("change", [{}] + _FROZEN_TRIM)
+def test_structural_lag_moment_is_the_trim_flap_residual(change):
+    """The derived trim flap moment less the spring moment equals (minus) the hover trim's closed-form coning
+    equation (rpcsym.model.hover_trim.coning_residual), per I_beta Omega^2; zero at the data file's trim."""
+    from rpcsym.model.hover_trim import coning_residual
+
+    p = rpcsym.bo105().replace(**change)
+    got = L.structural_lag_moment(p) / (p.blade_flap_inertia * p.omega**2)
+    assert got == pytest.approx(-coning_residual(p.beta0, p.theta0, p.inflow, p), abs=1e-12)
+    if not change:
+        assert abs(got) < 1e-6

@@ -120,7 +120,33 @@ def test_case_parameters():
     assert np.allclose(nt, [0.8 * base.nu_theta, base.nu_theta, 1.2 * base.nu_theta])
 
     x = get_study("cross_coupling").cases
-    assert [c.cxy for c in x] == [0.0, 0.3, -0.3] and all(c.g1c == c.g1s == -0.09 for c in x)
+    assert [c.cxy for c in x] == [0.0, 0.3, -0.3] and all(c.g1c == -0.09 and c.g1s == 0.09 for c in x)
+
+
+def _low_frequency_acceleration(vehicle, s_rad: float = 1e-3):
+    """q'' per unit input at a small real Laplace variable: the quasi-steady acceleration response (per rad)."""
+    a, b, _, _ = vehicle.state_space()
+    n = a.shape[0] // 2
+    x = np.linalg.solve(s_rad * np.eye(a.shape[0]) - a, b)
+    return s_rad * x[n:]  # q'' = s q' (the lower half of the state is q')
+
+
+def test_stick_pull_pitches_the_nose_up():
+    """The C_XY convention end to end (docs/model.md sec. 2, sec. 15.12): a stick pull (delta_X > 0) through
+    the cross-coupling study's G_1S gives theta_1s > 0, which tilts the disc aft (beta_1c < 0 with the body
+    held) and pitches the nose up; the right stick (delta_Y > 0) through G_1C rolls right."""
+    study_case = get_study("cross_coupling").cases[1]  # C_XY = +0.3: right stick with a pull
+    theta_1s_per_pull = math.radians(study_case.g1s)
+    theta_1c_per_right = math.radians(study_case.g1c)
+    assert theta_1s_per_pull > 0 and theta_1c_per_right < 0
+    v = rpcsym.Rotorcraft()
+    acc = _low_frequency_acceleration(v)
+    i_roll, i_pitch = v.states.index("alpha_x"), v.states.index("alpha_y")
+    assert acc[i_pitch, 1] * theta_1s_per_pull > 0, "a pull must pitch the nose up"
+    assert acc[i_roll, 0] * theta_1c_per_right > 0, "a right stick must roll right (right side down)"
+    held = rpcsym.Rotorcraft(rpcsym.bo105().replace(ixx=1e12, iyy=1e12))
+    x = np.linalg.solve(held.K, held.B)  # quasi-steady flap with the airframe held
+    assert x[held.states.index("beta_1c"), 1] < 0, "theta_1s > 0 must tilt the disc aft"
 
 
 def test_relative_changes_follow_base():

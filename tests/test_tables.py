@@ -16,13 +16,18 @@ from rpcsym.parameters.reference import table
 
 #: entries the model does not reach, with the residual measured on the calibrated data file
 KNOWN_MISSES = {
-    (3, "pitch_subsidence", "real"): "ours -4.38 vs -3.28 rad/s (+34 %): the paper's residualization slows the "
+    (3, "pitch_subsidence", "real"): "ours -4.59 vs -3.28 rad/s (+40 %): the paper's residualization slows the "
                                      "pitch subsidence by 24 %; our static pitch moments leave it unchanged",
-    (3, "flap_regressive", "freq"): "ours 1.248 vs 1.307 Hz (-4.5 %)",
-    (3, "lag_progressive", "damping"): "ours 0.77 % vs 1.20 % (-36 %)",
+    (3, "flap_regressive", "freq"): "ours 1.271 vs 1.307 Hz (-2.8 %)",
+    (3, "lag_progressive", "damping"): "ours 0.88 % vs 1.20 % (-27 %)",
     (3, "flap_progressive", "freq"): "ours 14.47 vs 14.04 Hz (+3.1 %): the paper's residualization lowers it 3.3 %, "
-                                     "ours 0.8 %",
-    (2, "lag_progressive", "damping"): "ours 0.98 % vs 1.43 % (-31 %)",
+                                     "ours 0.9 %",
+    (2, "pitch_subsidence", "real"): "ours -4.58 vs -4.29 rad/s (+6.8 %): the lag hinge the damper figures imply "
+                                     "(0.0625 R, docs/model.md sec. 9) moves both body roots of the rigid chain",
+    (2, "roll_subsidence", "real"): "ours -10.13 vs -10.81 rad/s (-6.2 %)",
+    (2, "flap_regressive", "freq"): "ours 1.336 vs 1.298 Hz (+2.9 %)",
+    (2, "lag_regressive", "freq"): "ours 2.268 vs 2.216 Hz (+2.4 %)",
+    (2, "lag_progressive", "damping"): "ours 1.13 % vs 1.43 % (-21 %)",
 }
 
 

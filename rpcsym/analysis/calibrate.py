@@ -5,15 +5,17 @@ What is identified, and why only this
 Public data fix the rotor (radius, speed, blade mass and flap inertia, Lock number, flap frequency,
 lift slope, drag polar, twist), the airframe inertias and the hub height. They do not fix the lag
 dynamics of the equivalent rigid blade nor the blade pitch stiffness. The calibration identifies four
-values, each inside a stated physically plausible range:
+values, each inside a stated physically plausible range (docs/model.md sec. 9):
 
 ========================  ============  ==================================================================
 parameter                 range         why this range
 ========================  ============  ==================================================================
 nu_zeta                   0.60 - 0.75   soft-inplane hingeless rotor; docs/model.md sec. 8 "about 0.67"
-lag_hinge_offset          0.10 - 0.20   equivalent offset of a hingeless blade (docs/model.md sec. 8)
-lag_structural_damping    0.005 - 0.04  fraction of critical of the rotating lag mode (composite blade,
-                                        elastomeric/hub structural damping; docs/model.md sec. 10)
+lag_hinge_offset          0.03 - 0.20   equivalent lag hinge of the hingeless blade: from the hub's outer
+                                        radius (0.15 m = 0.03 R) to the equivalent flap hinge region; the
+                                        paper's two damper figures imply 0.055-0.08 (docs/model.md sec. 9)
+lag_structural_damping    0.0 - 0.04    fraction of critical of the rotating lag mode (composite blade,
+                                        hub structural damping; docs/model.md sec. 10)
 nu_theta                  2.0 - 15.0    torsion + control chain frequency referred to the *estimated*
                                         blade pitch inertia I_theta = 0.15 kg m^2; only the stiffness
                                         K_theta = I_theta Omega^2 nu_theta^2 enters the static relation, and
@@ -22,8 +24,11 @@ nu_theta                  2.0 - 15.0    torsion + control chain frequency referr
 
 Targets: every entry of Table 3 (residualized model): the two real roots, and frequency and damping of
 the four oscillatory modes, each residual divided by its test tolerance (frequency 2 %, lag regressive
-damping 0.3 points, other dampings 10 % relative, real roots 5 %), bounded least squares. The lag
-regressive damping, the figure the PAO boundary hinges on, is weighted 5 times more. The whole of
+damping 0.3 points, other dampings 10 % relative, real roots 5 %), and the paper's two lag damper figures
+(:data:`DAMPER_TARGETS`: lag regressive damping 4.59 % at C_b/(I_beta Omega) = 1.35e-2 and 6.98 % at 2.70e-2,
+tolerances 0.5 and 0.7 points), bounded least squares. The lag regressive damping, the figure the PAO
+boundary hinges on, is weighted 5 times more, the damper figures 3 times. The damper figures fix the lag inertia outboard of the hinge
+(the damper's effect per unit C_b is 1/I_zeta), which Table 3 alone hardly constrains. The whole of
 Table 2 (rigid control chain, same data, no refit) is *validation* of the residualization.
 
 The seat height does not enter the modes; it is a documented estimate (see the data file).
@@ -40,15 +45,20 @@ from rpcsym.parameters.values import Params, bo105
 from rpcsym.parameters.reference import ReferenceMode, table
 from rpcsym.model.rotorcraft import Rotorcraft
 
-__all__ = ["CALIBRATED", "CalibrationResult", "calibrate", "compare_with_table", "residuals", "mode_residuals"]
+__all__ = ["CALIBRATED", "DAMPER_TARGETS", "CalibrationResult", "calibrate", "compare_with_table", "damper_residuals",
+           "residuals", "mode_residuals"]
 
-#: identified parameters and their plausible ranges
+#: identified parameters and their plausible ranges (docs/model.md sec. 9 says why each range)
 CALIBRATED: dict[str, tuple[float, float]] = {
     "nu_zeta": (0.60, 0.75),
-    "lag_hinge_offset": (0.10, 0.20),
-    "lag_structural_damping": (0.005, 0.04),
+    "lag_hinge_offset": (0.03, 0.20),
+    "lag_structural_damping": (0.0, 0.04),
     "nu_theta": (2.0, 15.0),
 }
+
+#: the paper's lag damper figures (Table 3 model): lag_damping C_b / (I_beta Omega) -> lag regressive damping
+#: (fraction of critical), with the tolerance of each target (docs/model.md sec. 9)
+DAMPER_TARGETS: tuple[tuple[float, float, float], ...] = ((1.35e-2, 0.0459, 0.005), (2.70e-2, 0.0698, 0.007))
 
 #: tolerance scales of the residuals (docs/model.md sec. 10, test tolerances)
 FREQ_TOL = 0.02
@@ -57,6 +67,9 @@ DAMPING_REL_TOL = 0.10
 REAL_ROOT_TOL = 0.05
 #: the lag regressive damping sets the PAO boundary: its residual is weighted this much more in the fit
 LAG_REGRESSIVE_WEIGHT = 5.0
+#: the damper figures are the only public data on the lag inertia (they set lag_hinge_offset): weighted this
+#: much more than a Table 3 entry, so that both land within their tolerances (docs/model.md sec. 9)
+DAMPER_WEIGHT = 3.0
 
 
 @dataclass
@@ -172,8 +185,23 @@ def mode_residuals(modes, model: str | bool = "residualized") -> dict[str, float
     return out
 
 
+def damper_residuals(params: Params, model: str = "residualized") -> dict[str, float]:
+    """Residuals of the lag regressive damping at the paper's two lag dampers (:data:`DAMPER_TARGETS`), in units
+    of their tolerances: ``(ours - paper) / tolerance`` (10 where no root carries the lag regressive label)."""
+    out = {}
+    for damper, target, tol in DAMPER_TARGETS:
+        mode = Rotorcraft(params.replace(lag_damping=damper), model=model).modes().get_label("lag_regressive")
+        key = f"lag_damper_{damper:.3g}.lag_regressive.damping"
+        if mode is None:
+            out[key] = 10.0
+            continue
+        lam = complex(mode.eigenvalue)
+        out[key] = (-lam.real / abs(lam) - target) / tol
+    return out
+
+
 def calibrate(base: Params | None = None, x0: dict[str, float] | None = None) -> CalibrationResult:
-    """Fit :data:`CALIBRATED` to the lag modes of Table 3 (bounded least squares).
+    """Fit :data:`CALIBRATED` to Table 3 and the paper's two lag damper figures (bounded least squares).
 
     Parameters
     ----------
@@ -194,8 +222,10 @@ def calibrate(base: Params | None = None, x0: dict[str, float] | None = None) ->
     start = np.clip(start, lo + 1e-9, hi - 1e-9)
 
     def fun(x):
-        r = residuals(base.replace(**dict(zip(names, x))))
+        p = base.replace(**dict(zip(names, x)))
+        r = residuals(p)
         r["lag_regressive.damping"] *= LAG_REGRESSIVE_WEIGHT
+        r.update({k: DAMPER_WEIGHT * v for k, v in damper_residuals(p).items()})
         return np.array(list(r.values()))
 
     best = None
@@ -208,8 +238,9 @@ def calibrate(base: Params | None = None, x0: dict[str, float] | None = None) ->
             best = sol
     values = dict(zip(names, (float(v) for v in best.x)))
     fitted = base.replace(**values)
-    return CalibrationResult(fitted, values, residuals(fitted, "residualized"), compare_with_table(fitted, "residualized"),
-                             compare_with_table(fitted, "rigid"), bool(best.success))
+    return CalibrationResult(fitted, values, {**residuals(fitted, "residualized"), **damper_residuals(fitted)},
+                             compare_with_table(fitted, "residualized"), compare_with_table(fitted, "rigid"),
+                             bool(best.success))
 
 
 def write_data_file(result: CalibrationResult, path, source=None) -> list[str]:

@@ -149,7 +149,8 @@ SPECS: tuple[ParameterSpec, ...] = (
     _s("ct_sigma", "-", "blade loading C_T / sigma (drives beta0, theta0, inflow, profile_drag via trim)",
        0.0, 0.2, lower_open=True, role="trim_input"),
     _s("solidity", "-", "rotor solidity sigma = N_b c / (pi R)", 0.0, 1.0, lower_open=True, role="trim_input"),
-    _s("precone", "rad", "hub precone (enters the hover trim only)", -0.2, 0.2, role="trim_input"),
+    _s("precone", "rad", "hub precone (the hover trim; and the flexure's steady flap moment K_beta (beta0 - "
+       "precone) in the residualized pitch, docs/model.md sec. 7)", -0.2, 0.2, role="trim_input"),
     _s("drag_delta0", "-", "profile drag polar c_d = delta0 + delta2 C_T^2: constant term", 0.0, 1.0,
        role="trim_input"),
     _s("drag_delta2", "-", "profile drag polar c_d = delta0 + delta2 C_T^2: quadratic term", 0.0, 1000.0,
@@ -175,8 +176,9 @@ def names_with_role(*roles: str) -> tuple[str, ...]:
 #: The parameters that are arguments of the generated matrix functions, in argument order.
 MATRIX_PARAMETERS: tuple[str, ...] = names_with_role("matrix", "trim_output")
 #: Parameters that only some declared models take; a model's ``PARAMETERS`` are MATRIX_PARAMETERS followed by
-#: those of these its matrices use, in this order (``derive.codegen``). ``solidity`` is also a trim input.
-MODEL_PARAMETERS: tuple[str, ...] = names_with_role("model") + ("solidity",)
+#: those of these its matrices use, in this order (``derive.codegen``). ``solidity`` and ``precone`` are also trim
+#: inputs (``precone``: the flexure's steady flap moment of ``pitch_moment = structural``, docs/model.md sec. 7).
+MODEL_PARAMETERS: tuple[str, ...] = names_with_role("model") + ("solidity", "precone")
 #: Parameters written by the hover trim (order of the fields of :class:`rpcsym.model.hover_trim.TrimResult`).
 TRIM_OUTPUTS: tuple[str, ...] = names_with_role("trim_output")
 #: Parameters that act only through the hover trim: setting one re-trims.

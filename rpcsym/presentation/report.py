@@ -383,13 +383,43 @@ def _lag_mechanism_lines(params: Params, model: str = "residualized") -> list[st
     low = smap.min_gain()
     g0 = float(smap.critical_gain(0.0).gain)
     damped = stability_map(_nominal_loop(params.replace(lag_damping=params.lag_damping + LAG_DAMPER), model)).min_gain()
+    trends = _lag_damping_trend_lines(params, model, peak.mode_damping)
     return [f"- lag regressive mode {peak.mode_freq_hz:.3f} Hz, {100 * peak.mode_damping:.2f} % damping; its peak in "
             f"|H_YC| is {peak.peak_db:.1f} dB over the background (the paper: \"clearly visible\")",
             f"- lowest point of the boundary G_Y = {low.gain:.3g} at {1e3 * low.delay_s:.0f} ms, {low.freq_hz:.2f} Hz "
             f"(the paper: slightly above 1 at about 200 ms, on the lag regressive mode)",
             f"- critical gain at zero delay {g0:.3g}, {g0 / low.gain:.2f} times the minimum",
             f"- with a lag damper of {LAG_DAMPER:.3g} the minimum is {damped.gain:.3g} ({100 * (damped.gain / low.gain - 1):+.1f} %) "
-            f"at {1e3 * damped.delay_s:.0f} ms, {damped.freq_hz:.2f} Hz (the paper's remedy)", ""]
+            f"at {1e3 * damped.delay_s:.0f} ms, {damped.freq_hz:.2f} Hz (the paper's remedy)"] + trends + [""]
+
+
+def _lag_damping_trend_lines(params: Params, model: str, nominal_damping: float) -> list[str]:
+    """The lag regressive damping at the paper's two dampers and the three trend directions it explains
+    (docs/model.md sec. 7, 9, 17), each beside the paper."""
+    import math
+
+    from rpcsym.analysis.calibrate import DAMPER_TARGETS
+    from rpcsym.model.rotorcraft import Rotorcraft
+
+    def damping(p):
+        mode = Rotorcraft(p, model=model).modes().get_label("lag_regressive")
+        return math.nan if mode is None else 100 * mode.damping
+
+    dampers = ", ".join(f"{100 * damping(params.replace(lag_damping=c)):.2f} % at {c:.3g} (the paper: {100 * z:.2f} %)"
+                        for c, z, _ in DAMPER_TARGETS)
+    deg = math.radians(0.5)
+    cases = (("beta0 + 0.5 deg", params.replace(beta0=params.beta0 + deg), -1),
+             ("theta0 + 0.5 deg", params.replace(theta0=params.theta0 + deg), +1),
+             ("Lock number - 10 %", params.replace(lock_number=0.9 * params.lock_number), -1))
+    trend = []
+    for label, p, sign in cases:
+        z = damping(p)
+        ok = (z - 100 * nominal_damping) * sign > 0
+        verdict = "the paper's way" if ok else "against the paper"
+        trend.append(f"{label}: {z:.2f} % ({verdict})")
+    return [f"- lag regressive damping with the paper's lag dampers: {dampers}",
+            f"- the paper's three lag-damping trends, trim frozen (nominal {100 * nominal_damping:.2f} %; the paper: "
+            f"coning lowers, collective raises, a lower Lock number lowers it): " + "; ".join(trend)]
 
 
 # --------------------------------------------------------------------------------------------------------

@@ -29,8 +29,11 @@ Choices made here (the paper's text leaves them open):
 * ``lag_damper`` (15.10): ``lag_damping`` = 1.35e-2 and 2.70e-2.
 * ``couplings`` (15.11): ``k_pbeta`` = -0.2, +0.2 and tan(26 deg) = 0.4877 (delta_3 = 26 deg); ``k_pzeta`` =
   -0.2 and +0.2. The magnitude 0.2 is our choice (the paper gives the signs only).
-* ``cross_coupling`` (15.12, Eq. 10): |G_1C| = |G_1S| = 0.09 deg/% with the nominal sign
-  (``g1c = g1s = -0.09``) and ``cxy`` in {0, +0.3, -0.3}; the case ``cxy = 0`` is this study's nominal.
+* ``cross_coupling`` (15.12, Eq. 10): |G_1C| = |G_1S| = 0.09 deg/%, ``g1c = -0.09`` (right stick: right
+  roll) and ``g1s = +0.09`` (stick pull, delta_X > 0: theta_1s > 0, which pitches the nose up in our
+  convention, docs/model.md sec. 2), so that C_XY > 0 is the paper's "right stick with a pull"; ``cxy`` in
+  {0, +0.3, -0.3}; the case ``cxy = 0`` is this study's nominal. The paper's G_1S/G_1C = 1 is a ratio of
+  magnitudes in its own sign convention; in ours the ratio is -1 (tested: a pull pitches the nose up).
   Reading "cxy +/-30 %" as C_XY = +/-0.3 is ours. With the larger gearing, the gains G_Y of this study are
   relative to G_1C = -0.09 deg/%, not to the -0.05 deg/% of the other studies.
 
@@ -186,9 +189,9 @@ STUDIES: tuple[Study, ...] = (
            Case("K_pzeta = -0.2", set={"k_pzeta": -0.2}), Case("K_pzeta = +0.2", set={"k_pzeta": 0.2}))),
     Study("cross_coupling", "Longitudinal/lateral stick cross-coupling (Eq. 10, |G_1C| = |G_1S| = 0.09 deg/%)",
           "15.12",
-          (Case("C_XY = 0 (G_1C = G_1S = -0.09 deg/%)", cxy=0.0, g1c=-0.09, g1s=-0.09),
-           Case("C_XY = +0.3", cxy=0.3, g1c=-0.09, g1s=-0.09),
-           Case("C_XY = -0.3", cxy=-0.3, g1c=-0.09, g1s=-0.09))),
+          (Case("C_XY = 0 (G_1C = -0.09, G_1S = +0.09 deg/%)", cxy=0.0, g1c=-0.09, g1s=0.09),
+           Case("C_XY = +0.3 (right stick with a pull)", cxy=0.3, g1c=-0.09, g1s=0.09),
+           Case("C_XY = -0.3 (right stick with a push)", cxy=-0.3, g1c=-0.09, g1s=0.09))),
 )
 
 _BY_NAME = {s.name: s for s in STUDIES}
