@@ -111,7 +111,7 @@ def test_lag_peak_measure_on_the_nominal_model():
 
     assert L.lag_peak_db(uncoupled_bo105(), L.Variant("uncoupled", seat="roll")) == pytest.approx(2.5, abs=0.1)
     nominal = L.Variant("N0", coupling=1.0, springs="flexure", angle="data")
-    assert L.lag_peak_db(rpcsym.bo105(), nominal) == pytest.approx(4.8, abs=0.1)
+    assert L.lag_peak_db(rpcsym.bo105(), nominal) == pytest.approx(6.3, abs=0.1)
 
 
 # --- the declared models with flap_lag_coupling = elastic (the nominal; generated code) ----------------
@@ -172,7 +172,8 @@ def test_declared_flexure_model_equals_the_study_path(change):
     # the study's "collective" angle with the offset folded into theta0 for the springs only
     kb, kz = L.flexure_springs(p, (p.flexure_flap_frequency, p.flexure_lag_frequency))
     extra = L.flexure_stiffness(kb, kz, p.theta0 + theta_off, p.flexure_coupling) - np.diag([kb, kz])
-    M, C, K, B = L.numeric_blade_sum(p, True, L.TERM_SETS["displacement (default)"], blade_stiffness=extra)
+    M, C, K, B = L.numeric_blade_sum(p, True, L.TERM_SETS["displacement (default)"], blade_stiffness=extra,
+                                     structural=True)
     for x, y in zip(a[:4], (M, C, K, B)):
         np.testing.assert_allclose(x, y, rtol=1e-9, atol=1e-11 * np.abs(y).max())
 

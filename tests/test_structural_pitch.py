@@ -30,12 +30,19 @@ def _close(a, b, rtol=1e-10):
     return float(np.max(np.abs(a - b))) <= rtol * scale
 
 
-@pytest.mark.parametrize("ct_sigma", [None, 0.060, 0.070])
+@pytest.mark.parametrize("ct_sigma", [0.065, 0.060, 0.070])
 def test_forms_agree_at_a_consistent_trim(ct_sigma):
-    p = rpcsym.bo105() if ct_sigma is None else apply_trim(rpcsym.bo105().replace(ct_sigma=ct_sigma))
-    s, l = _pair(p)
+    s, l = _pair(apply_trim(rpcsym.bo105().replace(ct_sigma=ct_sigma)))
     for name in MATRICES:
-        assert _close(getattr(s, name), getattr(l, name), 1e-9), name
+        assert _close(getattr(s, name), getattr(l, name), 1e-12), name
+
+
+def test_forms_agree_at_the_data_file_trim():
+    """The data file stores the trim with 6 significant digits: the flap residual is ~1e-7, so are the
+    differences."""
+    s, l = _pair(rpcsym.bo105())
+    for name in MATRICES:
+        assert _close(getattr(s, name), getattr(l, name), 1e-6), name
 
 
 def test_forms_differ_when_the_trim_is_frozen():

@@ -144,9 +144,9 @@ def test_stick_pull_pitches_the_nose_up():
     i_roll, i_pitch = v.states.index("alpha_x"), v.states.index("alpha_y")
     assert acc[i_pitch, 1] * theta_1s_per_pull > 0, "a pull must pitch the nose up"
     assert acc[i_roll, 0] * theta_1c_per_right > 0, "a right stick must roll right (right side down)"
-    held = rpcsym.Rotorcraft(rpcsym.bo105().replace(ixx=1e12, iyy=1e12))
-    x = np.linalg.solve(held.K, held.B)  # quasi-steady flap with the airframe held
-    assert x[held.states.index("beta_1c"), 1] < 0, "theta_1s > 0 must tilt the disc aft"
+    rotor = [v.states.index(n) for n in ("beta_1c", "beta_1s", "zeta_1c", "zeta_1s")]
+    x = np.linalg.solve(v.K[np.ix_(rotor, rotor)], v.B[rotor])  # quasi-steady rotor with the airframe held
+    assert x[0, 1] < 0, "theta_1s > 0 must tilt the disc aft (beta_1c < 0)"
 
 
 def test_relative_changes_follow_base():

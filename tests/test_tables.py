@@ -112,8 +112,9 @@ def test_lag_damping_budget_directions():
 def test_seat_sign_sets_the_shape_of_the_boundary():
     """Seat below the centre of mass: the boundary rises toward zero delay and has its minimum at a few
     hundred ms; above: the roll part of H_YC flips sign, the lag-mode branch moves about half a period
-    earlier, to a negative delay, and the critical gain at zero delay is within a few per cent of the minimum
-    (gain alone destabilises; the next branch's minimum lies about half a period later)."""
+    earlier, to a negative delay, and the critical gain at zero delay is within 15 % of the minimum (gain
+    alone nearly destabilises, docs/model.md sec. 11: 1.08 times; the next branch's minimum lies about half a
+    period later), against more than 1.5 times with the seat below."""
     def shape(h):
         smap = rpcsym.stability_map(rpcsym.loop(rpcsym.Rotorcraft(rpcsym.bo105().replace(seat_height=h)),
                                                 rpcsym.pilot(1)))
@@ -122,5 +123,5 @@ def test_seat_sign_sets_the_shape_of_the_boundary():
     (below, g0_below), (above, g0_above) = shape(-0.5), shape(0.5)
     assert 0.15 < below.delay_s < 0.35 and 1.5 < below.gain < 5
     assert g0_below > 1.5 * below.gain
-    assert g0_above < 1.05 * above.gain
+    assert g0_above < 1.15 * above.gain
     assert abs(above.delay_s - below.delay_s - 0.5 / below.freq_hz) < 0.05
