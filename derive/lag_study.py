@@ -604,11 +604,13 @@ def aerodynamic_lag_damping(base=None) -> list[tuple[str, float, float, float]]:
     from rpcsym.model.hover_trim import apply_trim
 
     base = (rpcsym.bo105() if base is None else base).replace(lag_structural_damping=0.0)
-    nominal = Variant("nominal", **_N0)
     rows = []
     for label, changes, retrim in AERODYNAMIC_LAG_CANDIDATES:
         p = base.replace(**changes)
         p = apply_trim(p) if retrim else p
+        # the flexure as the data (and the generated models) say: R and the non-rotating frequencies of p
+        nominal = Variant("nominal", **dict(_N0, coupling=p.flexure_coupling,
+                                            nr=(p.flexure_flap_frequency, p.flexure_lag_frequency)))
         rigid = lag_mode(p, dataclasses.replace(nominal, residualize=False))[1]
         resid = lag_mode(p, nominal)[1]
         mode = rpcsym.Rotorcraft(p, model="pitt_peters").modes().get_label("lag_regressive")
