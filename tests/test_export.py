@@ -73,7 +73,7 @@ def test_stability_map_to_dict_and_csv(smap, tmp_path):
     smap.to_csv(path)
     with path.open() as fh:
         rows = list(csv.reader(fh))
-    assert rows[0][:3] == ["freq_hz", "gain", "phase_rad"]
+    assert rows[0][:3] == ["freq_hz", "gain", "phase_deg"]
     assert len(rows) == smap.freq_hz.size + 1
     assert float(rows[1][1]) == smap.gain[0]  # repr-exact
 

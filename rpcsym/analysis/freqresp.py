@@ -110,6 +110,13 @@ class BodeResponse:
     freq_hz: np.ndarray
     response: np.ndarray
     label: str | None = None
+    n_grid: int | None = None
+    """Points of the log-spaced grid before refinement (``None``: frequencies given)."""
+
+    @property
+    def n_refined(self) -> int:
+        """Points the refinement inserted into the grid (``freq_hz.size - n_grid``; 0 for given frequencies)."""
+        return 0 if self.n_grid is None else int(self.freq_hz.size - self.n_grid)
 
     @property
     def omega(self) -> np.ndarray:
@@ -137,10 +144,10 @@ class BodeResponse:
                 "phase_deg": self.phase_deg, "real": self.response.real, "imag": self.response.imag}
 
     def to_dict(self) -> dict:
-        """Plain ``dict`` of :meth:`columns` and the ``label``."""
+        """Plain ``dict`` of :meth:`columns`, the ``label`` and ``n_grid``, ``n_refined``."""
         from rpcsym.core.export import plain
 
-        return plain({"label": self.label, **self.columns()})
+        return plain({"label": self.label, "n_grid": self.n_grid, "n_refined": self.n_refined, **self.columns()})
 
     def to_csv(self, path) -> None:
         """Write :meth:`columns` as CSV."""
@@ -212,6 +219,15 @@ class NyquistResponse:
     gain: float
     delay_s: float
     label: str | None = None
+    n_grid: int | None = None
+    """Points of the log-spaced grid before refinement (``None``: frequencies given)."""
+    verdict: object = None
+    """The :class:`rpcsym.analysis.nyquist_verdict.NyquistVerdict` (``None`` for given frequencies)."""
+
+    @property
+    def n_refined(self) -> int:
+        """Points the refinement inserted (``freq_hz.size - n_grid``)."""
+        return 0 if self.n_grid is None else int(self.freq_hz.size - self.n_grid)
 
     def columns(self) -> dict[str, np.ndarray]:
         """``freq_hz, real, imag, magnitude, phase_deg`` of ``L(j 2 pi f)``."""
@@ -219,10 +235,13 @@ class NyquistResponse:
                 "magnitude": np.abs(self.response), "phase_deg": np.degrees(np.unwrap(np.angle(self.response)))}
 
     def to_dict(self) -> dict:
-        """Plain ``dict``: ``gain, delay_s, label`` and :meth:`columns`."""
+        """Plain ``dict``: ``gain, delay_s, label, n_grid, n_refined``, ``verdict`` (its ``to_dict()``) and
+        :meth:`columns`."""
         from rpcsym.core.export import plain
 
-        return plain({"gain": self.gain, "delay_s": self.delay_s, "label": self.label, **self.columns()})
+        v = None if self.verdict is None else self.verdict.to_dict()
+        return plain({"gain": self.gain, "delay_s": self.delay_s, "label": self.label, "n_grid": self.n_grid,
+                      "n_refined": self.n_refined, "verdict": v, **self.columns()})
 
     def to_csv(self, path) -> None:
         """Write :meth:`columns` as CSV."""
@@ -257,13 +276,18 @@ class NyquistResponse:
             ax.plot(self.response.real, -self.response.imag, linestyle="--", color=line.get_color(),
                     linewidth=line.get_linewidth() * 0.6)
         ax.plot([-1.0], [0.0], "r+", markersize=12, markeredgewidth=2, label="critical point -1")
+        v = self.verdict
+        if v is not None and np.isfinite(v.closest_freq_hz):
+            k = int(np.argmin(np.abs(self.freq_hz - v.closest_freq_hz)))
+            ax.plot([self.response[k].real], [self.response[k].imag], "o", color="k", markersize=5, fillstyle="none",
+                    label=f"closest to -1: {v.closest_distance:.3g} at {v.closest_freq_hz:.3g} Hz")
         ax.set_xlabel(r"Re $L(j\omega)$ (-)")
         ax.set_ylabel(r"Im $L(j\omega)$ (-)")
         ax.axhline(0, color="0.6", linewidth=0.5)
         ax.axvline(0, color="0.6", linewidth=0.5)
         ax.set_aspect("equal", adjustable="datalim")
         ax.grid(True, alpha=0.3)
-        ax.legend()
+        ax.legend(loc="upper center", bbox_to_anchor=(0.5, -0.12), ncol=2, fontsize=9, frameon=False)
         return ax
 
 
@@ -292,15 +316,16 @@ def bode_response(loop, f_hz=None, f_min_hz: float = 0.1, f_max_hz: float = 20.0
         Empty or non-positive frequency range, ``n < 2``.
     """
     f = _checked_frequencies(f_hz, f_min_hz, f_max_hz, n)
+    n_grid = None if f_hz is not None else int(f.size)
     H = loop.frequency_response(2 * np.pi * f)
     if refine and f_hz is None:
         w, H = refine_frequencies(loop.response, 2 * np.pi * f, H)
         f = w / (2 * np.pi)
-    return BodeResponse(f, H, _label(loop, label))
+    return BodeResponse(f, H, _label(loop, label), n_grid)
 
 
 def nyquist_response(loop, gain: float = 1.0, delay: float = 0.0, f_hz=None, f_min_hz: float = 0.01,
-                     f_max_hz: float = 100.0, n: int = 20000, label: str | None = None,
+                     f_max_hz: float = 100.0, n: int = 2000, label: str | None = None,
                      refine: bool = True) -> NyquistResponse:
     """Nyquist curve of the delayed loop ``G exp(-s tau) H_nom(s)`` on ``s = jw``, delay applied exactly.
 
@@ -312,7 +337,9 @@ def nyquist_response(loop, gain: float = 1.0, delay: float = 0.0, f_hz=None, f_m
     delay : float
         ``tau_Y`` >= 0 (s).
     f_hz, f_min_hz, f_max_hz, n, label, refine
-        As in :func:`bode_response` (wider default range, so the curve closes near the origin).
+        As in :func:`bode_response` (wider default range, so the curve closes near the origin). ``refine`` also
+        refines the curve near -1 (:func:`rpcsym.analysis.nyquist_verdict.refine_near_critical`) and gives the
+        response its ``verdict`` (encirclements, closed-loop unstable roots, gain and phase margins).
 
     Raises
     ------
@@ -322,11 +349,21 @@ def nyquist_response(loop, gain: float = 1.0, delay: float = 0.0, f_hz=None, f_m
     G = check_gain("gain", gain, positive=True)
     delay = check_delay("delay", delay)
     f = _checked_frequencies(f_hz, f_min_hz, f_max_hz, n)
+    n_grid = None if f_hz is not None else int(f.size)
     L = G * loop.frequency_response(2 * np.pi * f, delay=delay)
+    verdict = None
     if refine and f_hz is None:
+        from rpcsym.analysis.nyquist_verdict import nyquist_verdict, refine_near_critical
+
         def delayed(s):
             return G * loop.frequency_response(np.imag(s), delay=delay)
 
+        def on_axis(w):
+            return G * loop.frequency_response(np.asarray(w, dtype=float), delay=delay)
+
         w, L = refine_frequencies(delayed, 2 * np.pi * f, L)
+        w, L = refine_near_critical(on_axis, w, L, max(FREQ_POINTS_MAX, 4 * w.size))
         f = w / (2 * np.pi)
-    return NyquistResponse(f, L, G, float(delay), label)
+        fn = getattr(loop, "unstable_poles", None)
+        verdict = nyquist_verdict(on_axis, w, L, int(np.size(fn())) if callable(fn) else 0)
+    return NyquistResponse(f, L, G, float(delay), label, n_grid, verdict)

@@ -74,6 +74,21 @@ from rpcsym.model.pilot_models import PILOTS
 __all__ = ["MonteCarloSpec", "Distribution", "load_spec", "parse_spec", "evaluate_chunk", "run_montecarlo",
            "MonteCarloResult", "table1_spread", "DISTRIBUTIONS"]
 
+
+def upper_bound_95(k: int, n: int) -> float | None:
+    """One-sided 95 % upper confidence bound of a probability from ``k`` events in ``n`` trials (Clopper-Pearson:
+    the ``p`` with ``P(X <= k | n, p) = 0.05``; for ``k = 0`` it is ``1 - 0.05^(1/n)``, about ``3/n``, the rule of
+    three). ``None`` for ``n = 0``."""
+    if n <= 0:
+        return None
+    if k >= n:
+        return 1.0
+    if k == 0:
+        return float(1.0 - 0.05 ** (1.0 / n))
+    from scipy.stats import beta
+
+    return float(beta.ppf(0.95, k + 1, n - k))
+
 #: Distribution kinds and their fields (required, optional).
 DISTRIBUTIONS: dict[str, tuple[tuple[str, ...], tuple[str, ...]]] = {
     "normal": (("std",), ("mean", "low", "high")),
@@ -540,8 +555,9 @@ class MonteCarloResult:
     def summary(self) -> dict[str, Any]:
         """JSON-able summary.
 
-        Keys: the counts; ``p_unstable_at_gain_1`` (per delay of the grid: ``P(G_crit(tau_Y) <= 1)`` and its binomial
-        standard error); ``p_unstable_any_delay_at_gain_1`` (``P(min_tau G_crit <= 1)``: the nominal loop is unstable
+        Keys: the counts; ``p_unstable_at_gain_1`` (per delay of the grid: ``P(G_crit(tau_Y) <= 1)``, its binomial
+        standard error and ``p_upper_95``, the one-sided 95 % Clopper-Pearson upper bound, :func:`upper_bound_95`:
+        with no unstable sample the estimate is 0 and its standard error 0, the bound is not); ``p_unstable_any_delay_at_gain_1`` (``P(min_tau G_crit <= 1)``: the nominal loop is unstable
         for some delay ``tau_Y >= 0``, not only those of the grid); ``min_gain_quantiles``; the nominal case;
         timing and chunk counts. Open-loop unstable samples count as unstable everywhere.
         """
@@ -553,8 +569,11 @@ class MonteCarloResult:
         return {"samples": self.samples, "valid": self.valid, "rejected": self.rejected,
                 "open_loop_unstable": self.open_loop_unstable, "fallback": self.fallback, "seed": self.seed,
                 "p_unstable_any_delay_at_gain_1": float(np.mean((mg <= 1.0) | self._olu)) if mg.size else None,
+                "p_unstable_any_delay_at_gain_1_upper_95": (
+                    upper_bound_95(int(np.sum((mg <= 1.0) | self._olu)), mg.size) if mg.size else None),
                 "p_unstable_at_gain_1": [{"delay_s": float(d), "p": float(p),
-                                          "stderr": float(math.sqrt(p * (1 - p) / n))}
+                                          "stderr": float(math.sqrt(p * (1 - p) / n)),
+                                          "p_upper_95": upper_bound_95(int(round(p * self.valid)), self.valid)}
                                          for d, p in zip(self.delays_s, p1)],
                 "min_gain_quantiles": quant,
                 "nominal": {"min_gain": self.nominal_min_gain,

@@ -23,12 +23,15 @@ from rpcsym.core.branches import BranchGrid
 from rpcsym.core.modal import modal_form, modal_response
 from rpcsym.core.grids import DEFAULT_F_MIN_HZ, extended_log_grid, lower_edge, poles_and_zeros
 
-__all__ = ["StabilityMap", "MapPoint", "CriticalGain", "stability_map", "system_grid_hz", "DEFAULT_DELAY_RANGE_S"]
+__all__ = ["StabilityMap", "MapPoint", "CriticalGain", "stability_map", "system_grid_hz", "DEFAULT_DELAY_RANGE_S",
+           "DEFAULT_N_FREQ"]
 
 _TWO_PI = 2.0 * np.pi
 
 #: Largest delay of the maps that are drawn (s): ``rpcsym map --tau-max``, the studies and the report.
 DEFAULT_DELAY_RANGE_S: float = 0.6
+#: Log-spaced frequencies of a map's grid before refinement: :func:`stability_map` and ``--n`` of the CLI.
+DEFAULT_N_FREQ: int = 2000
 
 
 class MapPoint(NamedTuple):
@@ -125,6 +128,9 @@ class StabilityMap:
         Unwrapped ``arg H_nom(jw)`` (rad).
     tau_max_s : float
         Largest delay of the branches listed in :attr:`branches` and drawn by :meth:`plot` (s).
+    n_grid, n_refined : int
+        Points of the log-spaced grid, and points the refinement inserted (``freq_hz.size = n_grid +
+        n_refined``).
     """
 
     #: Largest change of ``log H_nom`` (magnitude and phase, in nepers/rad) between neighbouring grid points
@@ -136,8 +142,9 @@ class StabilityMap:
     #: end gain of the brackets of its delay (the others cannot hold the critical gain).
     PRUNE = 2.0
 
-    def __init__(self, loop, freq_hz: np.ndarray, tau_max_s: float = 1.0, refine: bool = True):
+    def __init__(self, loop, freq_hz: np.ndarray, tau_max_s: float = DEFAULT_DELAY_RANGE_S, refine: bool = True):
         self.loop = loop
+        self.n_grid = int(np.size(freq_hz))
         self.refined = bool(refine)
         self._grid = None
         self.tau_max_s = check_real("tau_max_s", tau_max_s, 0.0, DELAY_MAX_S, "s", lower_open=True)
@@ -149,6 +156,7 @@ class StabilityMap:
         self.freq_hz = w / _TWO_PI
         self.response = H
         self.gain = 1.0 / np.abs(H)
+        self.n_refined = int(w.size - self.n_grid)
         step = np.angle(H[1:] / H[:-1])
         self.phase = np.angle(H[0]) + np.concatenate(([0.0], np.cumsum(step)))
         big = np.abs(step).max(initial=0.0)
@@ -329,6 +337,36 @@ class StabilityMap:
         G, delay, f = (float(v[0]) for v in self._core.lowest_point())
         return MapPoint(G, delay, f)
 
+    def window_min_gain(self, tau_max_s: float | None = None) -> MapPoint:
+        """The lowest point of the map inside its delay range: the smallest ``G_crit(tau)`` over
+        ``0 <= tau <= tau_max_s`` (default :attr:`tau_max_s`), as the studies' ``window_min_gain``.
+
+        It is :meth:`min_gain` when that point's delay lies in the range; otherwise the lowest of the refined peaks
+        of ``|H_nom|`` whose smallest non-negative delay lies in the range and of ``G_crit`` at both ends of the
+        range (where the boundary leaves the range still falling, the point is at ``tau_max_s``).
+
+        Returns
+        -------
+        MapPoint
+            ``(gain, delay_s, freq_hz)``; ``(inf, nan, nan)`` when no branch meets the range.
+        """
+        tmax = self.tau_max_s if tau_max_s is None else check_real("tau_max_s", tau_max_s, 0.0, DELAY_MAX_S, "s",
+                                                                   lower_open=True)
+        low = self.min_gain()
+        if 0.0 <= low.delay_s <= tmax:
+            return low
+        best = MapPoint(math.inf, math.nan, math.nan)
+        _, x, G, ph, _ = self._core.peaks(self.omega.size)  # every interior peak, refined
+        delay = np.mod(ph - np.pi, _TWO_PI) / x
+        for g, d, w in zip(G, delay, x):
+            if d <= tmax and g < best.gain:
+                best = MapPoint(float(g), float(d), float(w / _TWO_PI))
+        ends = self.critical_gain(np.array([0.0, tmax]))
+        for g, d, f in zip(ends.gain, ends.delay_s, ends.freq_hz):
+            if np.isfinite(g) and g < best.gain:
+                best = MapPoint(float(g), float(d), float(f))
+        return best
+
     @property
     def bounded_by_grid(self) -> bool:
         """The grid starts above the lower edge chosen from the system (:func:`system_grid_hz` with
@@ -349,10 +387,10 @@ class StabilityMap:
 
     # --- results out -----------------------------------------------------------------------
     def branch_table(self, tau_max_s: float | None = None) -> dict[str, np.ndarray]:
-        """The map as columns: ``freq_hz, gain, phase_rad`` and one ``delay_s_k<k>`` per branch meeting
-        ``[0, tau_max_s]`` (NaN outside it)."""
+        """The map as columns: ``freq_hz, gain, phase_deg`` (unwrapped) and one ``delay_s_k<k>`` per branch
+        meeting ``[0, tau_max_s]`` (NaN outside it)."""
         tmax = self.tau_max_s if tau_max_s is None else check_real("tau_max_s", tau_max_s, 0.0, DELAY_MAX_S, "s", lower_open=True)
-        cols = {"freq_hz": self.freq_hz, "gain": self.gain, "phase_rad": self.phase}
+        cols = {"freq_hz": self.freq_hz, "gain": self.gain, "phase_deg": np.degrees(self.phase)}
         for k in self.branch_indices(tmax):
             tau = self.branch(int(k))[0]
             cols[f"delay_s_k{int(k)}"] = np.where((tau >= 0) & (tau <= tmax), tau, np.nan)
@@ -360,15 +398,19 @@ class StabilityMap:
 
     def to_dict(self, tau_max_s: float | None = None) -> dict:
         """Plain ``dict``: ``loop`` (repr), ``tau_max_s``, ``open_loop_rhp_poles``, ``min_gain`` ``{gain, delay_s,
-        freq_hz}``, the grid ``freq_hz, gain, phase_rad, response {real, imag}`` and ``branches`` ``[{"k",
-        "delay_s"}]`` (``None`` outside ``[0, tau_max_s]``)."""
+        freq_hz}`` (the whole map), ``window_min_gain, window_min_delay_s, window_min_freq_hz`` (in ``[0,
+        tau_max_s]``), ``n_grid, n_refined``, the grid ``freq_hz, gain, phase_deg, response {real, imag}`` and
+        ``branches`` ``[{"k", "delay_s"}]`` (``None`` outside ``[0, tau_max_s]``)."""
         from rpcsym.core.export import plain
 
         table = self.branch_table(tau_max_s)
+        win = self.window_min_gain(tau_max_s)
         return plain({
             "loop": repr(self.loop), "tau_max_s": self.tau_max_s if tau_max_s is None else tau_max_s,
             "open_loop_rhp_poles": self.open_loop_unstable, "min_gain": self.min_gain()._asdict(),
-            "freq_hz": self.freq_hz, "gain": self.gain, "phase_rad": self.phase,
+            "window_min_gain": win.gain, "window_min_delay_s": win.delay_s, "window_min_freq_hz": win.freq_hz,
+            "n_grid": self.n_grid, "n_refined": self.n_refined,
+            "freq_hz": self.freq_hz, "gain": self.gain, "phase_deg": np.degrees(self.phase),
             "response": {"real": self.response.real, "imag": self.response.imag},
             "branches": [{"k": int(name[len("delay_s_k"):]), "delay_s": v} for name, v in table.items()
                          if name.startswith("delay_s_k")]})
@@ -470,8 +512,8 @@ def system_grid_hz(loop, f_min_hz: float | None, f_max_hz: float, n: int) -> np.
     return extended_log_grid(w_lo, _TWO_PI * base[0], _TWO_PI * base[-1], base.size) / _TWO_PI
 
 
-def stability_map(loop, f_min_hz: float | None = None, f_max_hz: float = 20.0, n: int = 4000,
-                  tau_max_s: float = 1.0, refine: bool = True) -> StabilityMap:
+def stability_map(loop, f_min_hz: float | None = None, f_max_hz: float = 20.0, n: int = DEFAULT_N_FREQ,
+                  tau_max_s: float = DEFAULT_DELAY_RANGE_S, refine: bool = True) -> StabilityMap:
     """The stability map of a loop on ``n`` log-spaced frequencies (refined where ``H_nom`` changes fast).
 
     Parameters
@@ -482,11 +524,13 @@ def stability_map(loop, f_min_hz: float | None = None, f_max_hz: float = 20.0, n
         0.1 Hz or a decade below the slowest pole or zero of the loop if that is lower (so that no crossing of
         the physical band is missed; :func:`system_grid_hz`).
     n : int
-        Number of log-spaced frequencies from ``max(f_min_hz, 0.1 Hz)`` to ``f_max_hz``, >= 2 (the extension
-        below 0.1 Hz has the same density).
+        Number of log-spaced frequencies from ``max(f_min_hz, 0.1 Hz)`` to ``f_max_hz``, >= 2 (default
+        :data:`DEFAULT_N_FREQ`, as ``--n`` of the command line; the extension below 0.1 Hz has the same density,
+        and ``refine`` adds points: :attr:`StabilityMap.n_grid`, :attr:`StabilityMap.n_refined`).
     tau_max_s : float
-        Largest delay of the listed and drawn branches (s); :meth:`StabilityMap.critical_gain` works at
-        any delay.
+        Largest delay of the listed and drawn branches (s, default :data:`DEFAULT_DELAY_RANGE_S`, as ``rpcsym
+        map``); :meth:`StabilityMap.window_min_gain` is the lowest point in it; :meth:`StabilityMap.critical_gain`
+        works at any delay.
     refine : bool
         Insert frequencies where ``log H_nom`` changes by more than :attr:`StabilityMap.MAX_STEP` between
         neighbours (lightly damped modes), so that the unwrapped phase and the peaks are resolved; the map's

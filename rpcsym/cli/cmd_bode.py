@@ -25,7 +25,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 def run(args: argparse.Namespace) -> int:
     """A short table by default; ``--json`` prints :meth:`rpcsym.analysis.freqresp.BodeResponse.to_dict`
-    (``freq_hz, magnitude, magnitude_db, phase_deg, real, imag``); ``--out`` writes data or the figure."""
+    (``loop, label, label_tex, n_grid, n_refined, freq_hz, magnitude, magnitude_db, phase_deg, real, imag``);
+    ``--out`` writes data or the figure."""
     import numpy as np
 
     from rpcsym.analysis.freqresp import bode_response
@@ -33,6 +34,9 @@ def run(args: argparse.Namespace) -> int:
     kind = out_kind(args.out)
     check_frequency_args(args)
     lp = loop_from_args(args)
+    from rpcsym.cli.loop_warnings import warn_open_loop
+
+    warn_open_loop(NAME, lp)
     resp = bode_response(lp, f_min_hz=args.f_min_hz, f_max_hz=args.f_max_hz, n=args.n,
                          label=rf"$H_{{nom}}$, {lp.pilot.name}")
     if kind == "figure":
@@ -53,8 +57,6 @@ def run(args: argparse.Namespace) -> int:
     rows = [(f"{resp.freq_hz[i]:.4g}", f"{mag[i]:.4g}", f"{resp.magnitude_db[i]:+.2f}", f"{resp.phase_deg[i]:.1f}")
             for i in pick]
     print(format_table(["f (Hz)", "|H_nom| (-)", "|H_nom| (dB)", "arg H_nom (deg)"], rows))
-    if args.out:
-        print(f"wrote {args.out}")
-    else:
-        print("(all points: --json or --out FILE.csv; figure: --out FILE.png)")
+    print(f"({resp.freq_hz.size} frequencies: {resp.n_grid} of the grid (--n), {resp.n_refined} inserted where H_nom "
+          "changes fast" + ("" if args.out else "; all points: --json or --out FILE.csv; figure: --out FILE.png") + ")")
     return 0

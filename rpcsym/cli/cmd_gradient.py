@@ -6,7 +6,7 @@ import math
 
 from rpcsym.cli.loop_options import (add_frequency_arguments, add_loop_arguments, check_frequency_args,
                                      check_gain_delay_args, loop_from_args)
-from rpcsym.cli.common import add_json_argument, format_table, print_json
+from rpcsym.cli.common import add_json_argument, format_table
 
 NAME = "gradient"
 HELP = "analytic design sensitivities of G_crit, of the lowest point of the map and of the modes"
@@ -25,8 +25,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                              "(ct_sigma, solidity, precone, drag_delta0/2 always do)")
     parser.add_argument("--top", type=int, default=15, metavar="K",
                         help="rows of the ranked table and bars of the tornado plot (default 15)")
-    parser.add_argument("--out", default=None, metavar="FILE.png|.pdf|.svg",
-                        help="tornado plot of the normalised sensitivities")
+    parser.add_argument("--out", default=None, metavar="FILE.csv|.json|.png|.pdf|.svg",
+                        help="write the sensitivities: .csv (one row per parameter) or .json the data, .png, .pdf or "
+                             ".svg the tornado plot of the normalised sensitivities")
     add_frequency_arguments(parser, f_min_hz=None)
     add_json_argument(parser)
 
@@ -35,23 +36,44 @@ def _num(x: float, fmt: str = ".4g") -> str:
     return "-" if x is None or (isinstance(x, float) and math.isnan(x)) else format(x, fmt)
 
 
+def _rows(g) -> list[dict]:
+    """One CSV row per parameter: value, unit and the derivatives of G_crit, of the lowest point and of the lag
+    regressive damping."""
+    crit_norm, min_norm = g.normalised("critical"), g.normalised("min")
+    lag = g.modes.get("lag_regressive") or {}
+    rows = []
+    for n in g.parameters:
+        rows.append({"parameter": n, "value": g.values[n], "unit": g.units[n],
+                     "d_critical_gain": g.d_critical_gain[n], "normalised_critical_gain": crit_norm[n],
+                     "d_min_gain": g.d_min_gain[n], "d_min_delay_s": g.d_min_delay[n],
+                     "normalised_min_gain": min_norm[n],
+                     "d_lag_regressive_damping_ratio": (lag.get("d_damping") or {}).get(n)})
+    return rows
+
+
 def run(args: argparse.Namespace) -> int:
     """Ranked table by default; ``--json`` prints :meth:`rpcsym.analysis.gradients.Gradient.to_dict` (``critical_gain,
     d_critical_gain, min_gain, d_min_gain, d_min_delay_s, modes, ...``; ``null`` where a derivative does not
-    exist). ``--out`` also writes the tornado plot."""
+    exist; ``branch`` an integer; mode derivatives ``d_real_rad_s, d_imag_rad_s, d_freq_hz, d_damping_ratio``).
+    ``--out`` writes the data (.csv: one row per parameter; .json: the ``--json`` document) or the tornado plot."""
     from rpcsym.analysis.gradients import gradient
 
     from rpcsym.cli.outputs import out_kind
 
-    out_kind(args.out, data=False)
+    kind = out_kind(args.out)
     check_frequency_args(args)
     if args.top < 1:
         raise ValueError(f"--top: value {args.top!r} outside the allowed range [1, inf)")
     check_gain_delay_args(args)
     lp = loop_from_args(args)
+    from rpcsym.cli.loop_warnings import warn_open_loop
+
+    warn_open_loop(NAME, lp)
     g = gradient(lp, delay=args.delay, parameters=args.names, retrim=args.retrim,
                  f_min_hz=args.f_min_hz, f_max_hz=args.f_max_hz, n=args.n)
-    if args.out:
+    from rpcsym.cli.records import emit_data, gradient_record
+
+    if kind == "figure":
         from rpcsym.core.plotting import save_figure, use_agg
 
         use_agg()
@@ -59,11 +81,13 @@ def run(args: argparse.Namespace) -> int:
         ax = g.plot(top=args.top)
         ax.figure.tight_layout()
         save_figure(ax.figure, args.out, dpi=120)
-    if args.json:
-        d = g.to_dict()
-        if args.out:
-            d["out"] = str(args.out)
-        print_json(d)
+    doc = gradient_record(g.to_dict())
+    if emit_data(args, None if kind == "figure" else kind, doc, _rows(g)):
+        return 0
+    if args.json:  # with a figure --out
+        from rpcsym.cli.common import print_json
+
+        print_json({**doc, "out": str(args.out)})
         return 0
     c, m = g.critical, g.min_gain
     print(f"{lp!r}; trim {'consistent (--retrim)' if g.retrim else 'frozen but for ct_sigma and the trim data'}")
@@ -94,6 +118,4 @@ def run(args: argparse.Namespace) -> int:
         if at_zero:
             print("  parameters at 0, dzeta/dp (% of critical per unit): "
                   + ", ".join(f"{n} {100 * dz[n]:+.3g}" for n in at_zero[:5]))
-    if args.out:
-        print(f"wrote {args.out}")
     return 0

@@ -27,10 +27,11 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    """Print the lowest point (``--json``: ``{"min_gain": {"gain", "delay_s", "freq_hz"}, "tau_max_s",
-    "open_loop_rhp_poles"}`` and ``"out"``); ``--out`` writes the figure, or the map's data
-    (:meth:`rpcsym.analysis.stability.StabilityMap.to_csv` / ``to_json``)."""
+    """Print the lowest point (``--json``: :func:`rpcsym.cli.cmd_margin.map_summary` and ``"out"``); ``--out``
+    writes the figure, or the map's data (:meth:`rpcsym.analysis.stability.StabilityMap.to_csv` / ``to_json``)."""
     from rpcsym.analysis.stability import stability_map
+    from rpcsym.cli.cmd_margin import lowest_point_lines, map_summary
+    from rpcsym.cli.loop_warnings import warn_map
 
     kind = out_kind(args.out)
     check_frequency_args(args)
@@ -39,7 +40,7 @@ def run(args: argparse.Namespace) -> int:
     check_branch_points("--tau-max, --f-max, --n", math.ceil(args.tau_max_s * args.f_max_hz) + 2, args.n)
     lp = loop_from_args(args)
     smap = stability_map(lp, f_min_hz=args.f_min_hz, f_max_hz=args.f_max_hz, n=args.n, tau_max_s=args.tau_max_s)
-    low = smap.min_gain()
+    warn_map(NAME, smap)
     if kind == "figure":
         from rpcsym.core.plotting import use_agg
         from rpcsym.presentation.figures import map_figure
@@ -51,12 +52,12 @@ def run(args: argparse.Namespace) -> int:
     elif kind == "json":
         smap.to_json(args.out)
     if args.json:
-        d = {"min_gain": low._asdict(), "tau_max_s": args.tau_max_s, "open_loop_rhp_poles": smap.open_loop_unstable}
+        d = map_summary(smap)
         if args.out:
             d["out"] = str(args.out)
         print_json(d)
         return 0
-    print(f"{lp!r}: lowest point G_Y = {low.gain:.6g} at tau_Y = {1e3 * low.delay_s:.4g} ms, {low.freq_hz:.5g} Hz")
-    if args.out:
-        print(f"wrote {args.out}")
+    print(f"{lp!r}")
+    for line in lowest_point_lines(smap):
+        print(line)
     return 0

@@ -14,7 +14,8 @@ import argparse
 import math
 import os
 
-from rpcsym.cli.common import add_json_argument, add_model_argument, check_model_arg, format_table, print_json
+from rpcsym.cli.common import (add_json_argument, add_model_argument, check_model_arg, format_table, model_arg,
+                               print_json)
 from rpcsym.core.limits import CHUNK_SIZE_MAX, SAMPLES_MAX, check_count
 
 NAME = "montecarlo"
@@ -77,6 +78,13 @@ def _security(args: argparse.Namespace):
                     require_encryption=True)
 
 
+def _probability_text(e: dict) -> str:
+    """``p +- stderr``, or ``< upper bound`` where no sample was unstable (the standard error is then 0)."""
+    if e["p"] == 0 and e.get("p_upper_95") is not None:
+        return f"< {e['p_upper_95']:.3g} (95 % upper bound)"
+    return f"{e['p']:.4g} +- {e['stderr']:.2g}"
+
+
 def run(args: argparse.Namespace) -> int:
     """A summary table by default; ``--json`` prints :meth:`rpcsym.analysis.montecarlo.MonteCarloResult.summary` (plus
     ``"files"``)."""
@@ -98,8 +106,9 @@ def run(args: argparse.Namespace) -> int:
         raise ValueError(f"--scheduler-timeout: value {args.scheduler_timeout!r} outside the allowed range "
                          f"(0, inf) (s)")
     spec = load_spec(args.spec)
-    if args.model is not None:
-        spec = spec.replace(model=check_model_arg(args.model))
+    model = model_arg(args)
+    if model is not None:
+        spec = spec.replace(model=check_model_arg(model))
     res = run_montecarlo(spec, args.samples, out=args.out, seed=args.seed, chunk_size=args.chunk_size,
                          workers=args.workers, scheduler=args.scheduler, scheduler_timeout=args.scheduler_timeout,
                          resume=args.resume, progress=args.progress, security=security)
@@ -121,7 +130,9 @@ def run(args: argparse.Namespace) -> int:
         return 0
     p_any = summary["p_unstable_any_delay_at_gain_1"]
     if p_any is not None:
-        print(f"P(unstable at G_Y = 1 for some delay) = {p_any:.4g}")
+        up = summary["p_unstable_any_delay_at_gain_1_upper_95"]
+        print("P(unstable at G_Y = 1 for some delay) " + (f"< {up:.3g} (none of {res.valid} samples; one-sided 95 % "
+                                                          f"upper bound)" if p_any == 0 else f"= {p_any:.4g}"))
     rows = []
     shown = set()
     for t in TABLE_DELAYS:
@@ -130,8 +141,9 @@ def run(args: argparse.Namespace) -> int:
             continue
         shown.add(j)
         e = summary["p_unstable_at_gain_1"][j]
-        rows.append((f"{1e3 * e['delay_s']:g}", f"{e['p']:.4g} +- {e['stderr']:.2g}", f"{res.nominal_gain[j]:.4g}"))
+        rows.append((f"{1e3 * e['delay_s']:g}", _probability_text(e), f"{res.nominal_gain[j]:.4g}"))
     print(format_table(["tau_Y (ms)", "P(unstable at G_Y = 1)", "nominal G_crit (-)"], rows))
+    print("(+- one standard error; '< x': no unstable sample, x the one-sided 95 % upper bound, Clopper-Pearson)")
     q = summary["min_gain_quantiles"]
     if q:
         print("minimum critical gain: " + ", ".join(f"{k} {v:.4g}" for k, v in q.items())

@@ -25,17 +25,19 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    """The closest approach to -1 by default; ``--json`` prints
-    :meth:`rpcsym.analysis.freqresp.NyquistResponse.to_dict` (``gain, delay_s, freq_hz, real, imag, magnitude,
-    phase_deg``); ``--out`` writes data or the figure."""
-    import numpy as np
-
+    """The verdict by default (encirclements N, open-loop unstable poles P, Z = N + P, gain and phase margins,
+    closest approach to -1); ``--json`` prints :meth:`rpcsym.analysis.freqresp.NyquistResponse.to_dict` (``gain,
+    delay_s, label, label_tex, n_grid, n_refined, verdict, freq_hz, real, imag, magnitude, phase_deg``);
+    ``--out`` writes data or the figure."""
     from rpcsym.analysis.freqresp import nyquist_response
 
     kind = out_kind(args.out)
     check_frequency_args(args)
     check_gain_delay_args(args, positive_gain=True)
     lp = loop_from_args(args)
+    from rpcsym.cli.loop_warnings import warn_open_loop
+
+    warn_open_loop(NAME, lp)
     resp = nyquist_response(lp, gain=args.gain, delay=args.delay, f_min_hz=args.f_min_hz, f_max_hz=args.f_max_hz,
                             n=args.n, label=rf"{lp.pilot.name}, $G_Y$ = {args.gain:g}, "
                                         rf"$\tau_Y$ = {1e3 * args.delay:g} ms")
@@ -45,14 +47,18 @@ def run(args: argparse.Namespace) -> int:
         use_agg()
         fig, ax = pyplot().subplots(figsize=(6.5, 6))
         resp.plot(ax=ax, linewidth=2)
-        ax.set_title(f"Nyquist, {args.f_min_hz:g}-{args.f_max_hz:g} Hz (dashed: negative frequencies)")
+        v = resp.verdict
+        ax.set_title(f"Nyquist, {args.f_min_hz:g}-{args.f_max_hz:g} Hz (dashed: negative frequencies)\n"
+                     f"N = {v.encirclements}, P = {v.open_loop_unstable}: Z = {v.closed_loop_unstable} "
+                     f"({'stable' if v.stable else 'unstable'})", fontsize=10)
         fig.tight_layout()
         save_figure(fig, args.out)
     if emit_response_data(kind, args, resp, repr(lp)):
         return 0
-    dist = np.abs(resp.response + 1.0)
-    k = int(np.argmin(dist))
-    print(f"{lp!r}, G_Y = {args.gain:g}, tau_Y = {1e3 * args.delay:g} ms: closest approach to -1 is "
-          f"{dist[k]:.4g} at {resp.freq_hz[k]:.4g} Hz (L = {resp.response[k].real:+.4g} {resp.response[k].imag:+.4g}j)")
-    print(f"wrote {args.out}" if args.out else "(the curve: --json or --out FILE.csv; figure: --out FILE.png)")
+    print(f"{lp!r}, G_Y = {args.gain:g}, tau_Y = {1e3 * args.delay:g} ms ({resp.freq_hz.size} frequencies: "
+          f"{resp.n_grid} of the grid, {resp.n_refined} inserted by the refinement)")
+    for line in resp.verdict.lines():
+        print(line)
+    if not args.out:
+        print("(the curve: --json or --out FILE.csv; figure: --out FILE.png)")
     return 0

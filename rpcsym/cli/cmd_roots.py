@@ -25,6 +25,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="Chebyshev discretisation order (default: automatic, see rpcsym.delay_roots)")
     parser.add_argument("--map", dest="map_out", default=None, metavar="FILE.png|.pdf|.svg",
                         help="also write the unstable-root count map (0-600 ms) with this point marked")
+    from rpcsym.cli.outputs import add_out_argument
+
+    add_out_argument(parser, "the roots (one row per root)", figure=False)
     add_json_argument(parser)
 
 
@@ -52,36 +55,43 @@ def _write_map(lp, args) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    """Human table by default; ``--json`` prints ``{"roots": [{"real", "imag"}, ...] (rightmost first, rad/s),
-    "unstable_count": k, "fixed": [...], "gain", "delay_s", "order"}``. ``fixed`` are the roots the loop does not
-    move (modes of the vehicle unseen by the seat acceleration, e.g. the attitude integrators at 0); they are
-    included in ``unstable_count`` only if they are unstable."""
+    """Human table by default; ``--json`` (and ``--out FILE.json``) prints ``{"gain", "delay_s", "order",
+    "roots": [{"real_rad_s", "imag_rad_s", "freq_hz", "damping_ratio"}, ...] (rightmost first),
+    "unstable_count": k, "fixed": [...]}``; ``--out FILE.csv`` one row per root (``fixed`` 0 or 1).
+    ``fixed`` are the roots the loop does not move (modes of the vehicle unseen by the seat acceleration, e.g.
+    the attitude integrators at 0); they are included in ``unstable_count`` only if they are unstable."""
     from rpcsym.analysis.delay_roots import rightmost_roots
 
     from rpcsym.cli.outputs import out_kind
+    from rpcsym.cli.records import emit_data, root_record
+    from rpcsym.cli.loop_warnings import warn_open_loop
 
     _check(args)
+    kind = out_kind(args.out, figure=False)
     if args.map_out is not None:
         try:
             out_kind(args.map_out, data=False)
         except ValueError as exc:
             raise ValueError(str(exc).replace("--out", "--map", 1)) from None
     lp = loop_from_args(args)
+    warn_open_loop(NAME, lp)
     res = rightmost_roots(lp, args.gain, args.delay, n=args.n_roots, order=args.order)
     if args.map_out is not None:
         _write_map(lp, args)
-    if args.json:
-        print_json(res.to_dict())
+    roots = [root_record(z) for z in res.roots]
+    fixed = [root_record(complex(r["real"], r["imag"])) for r in res.to_dict()["fixed"]]
+    doc = {"gain": float(args.gain), "delay_s": float(args.delay), "order": int(res.order), "roots": roots,
+           "unstable_count": int(res.unstable_count), "fixed": fixed}
+    rows = [{**r, "fixed": 0} for r in roots] + [{**r, "fixed": 1} for r in fixed]
+    if emit_data(args, kind, doc, rows):
         return 0
-    rows = []
-    for i, s in enumerate(res.roots, 1):
-        mag = abs(s)
-        zeta = -s.real / mag if mag > 0 else float("nan")
-        rows.append((i, float(s.real), float(s.imag), float(abs(s.imag) / (2 * math.pi)), float(zeta),
-                     "unstable" if s.real > 1e-6 else ""))
-    print(f"{lp!r}: G_Y = {args.gain:g}, tau_Y = {args.delay:g} s ({1e3 * args.delay:g} ms; Chebyshev order "
-          f"{res.order})")
-    print(format_table(("#", "real (rad/s)", "imag (rad/s)", "freq (Hz)", "damping (-)", ""), rows))
+    table = []
+    for i, r in enumerate(roots, 1):
+        zeta = r["damping_ratio"]
+        table.append((i, r["real_rad_s"], r["imag_rad_s"], r["freq_hz"],
+                      "-" if zeta is None else f"{100 * zeta:.2f}", "unstable" if r["real_rad_s"] > 1e-6 else ""))
+    print(f"{lp!r}: G_Y = {args.gain:g}, tau_Y = {1e3 * args.delay:g} ms (Chebyshev order {res.order})")
+    print(format_table(("#", "real (rad/s)", "imag (rad/s)", "freq (Hz)", "damping (%)", ""), table))
     if res.fixed.size:
         print(f"fixed roots (not moved by the loop): " + ", ".join(f"{z:.3g}" for z in res.fixed))
     print(f"unstable closed-loop roots: {res.unstable_count}")

@@ -32,9 +32,11 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 def run(args: argparse.Namespace) -> int:
     """Print the rightmost root and the fitted growth rate; ``--out`` writes the figure or the data
-    (:meth:`rpcsym.analysis.simulation.SimulationResult.to_csv` / ``to_json``). ``--json``: ``{"gain", "delay_s",
-    "t_end_s", "step_s", "rightmost_root": {"real", "imag"}, "growth_rate_1_s", "unstable_count", "t_s",
-    "seat_acceleration_m_s2", "stick_pct", "u_pct"}`` (and ``"out"``)."""
+    (CSV: ``t_s, seat_acceleration_m_s2, stick_pct, u_pct`` and one column per state, named after it:
+    ``beta_1c ... alpha_y`` (rad), ``beta_1c_dot ...`` (rad/s), the pilot's states). ``--json``: ``{"gain",
+    "delay_s", "t_end_s", "step_s", "rightmost_root": {"real_rad_s", "imag_rad_s", "freq_hz", "damping_ratio"},
+    "growth_rate_1_s", "unstable_count", "t_s", "seat_acceleration_m_s2", "stick_pct", "u_pct"}`` (and ``"out"``);
+    ``--out FILE.json`` the same and ``"states": {name: [...]}``."""
     from rpcsym.analysis.delay_roots import rightmost_roots
     from rpcsym.analysis.simulation import simulate
 
@@ -48,26 +50,43 @@ def run(args: argparse.Namespace) -> int:
         raise ValueError(f"--step: {args.step!r} s gives more than {SIMULATION_STEPS_MAX} steps over "
                          f"{args.t_end or 30.0:g} s (a larger step or a shorter --t-end)")
     lp = loop_from_args(args)
+    from rpcsym.cli.loop_warnings import warn_open_loop
+
+    warn_open_loop(NAME, lp)
     roots = rightmost_roots(lp, args.gain, args.delay, n=2)
     sigma = roots.rightmost.real
     t_end = args.t_end
     if t_end is None:
         t_end = min(30.0, max(2.0, math.log(1000.0) / max(abs(sigma), 1e-9)))
     res = simulate(lp, args.gain, args.delay, t_end, step=args.step, pulse=tuple(args.pulse))
+    from rpcsym.cli.records import root_record
+
+    rate = res.growth_rate()
+    doc = {"gain": float(args.gain), "delay_s": float(args.delay), "t_end_s": float(t_end), "step_s": res.step,
+           "rightmost_root": root_record(roots.rightmost), "growth_rate_1_s": rate,
+           "unstable_count": int(roots.unstable_count), "t_s": res.t, "seat_acceleration_m_s2": res.seat_acceleration,
+           "stick_pct": res.stick, "u_pct": res.u}
+    names = tuple(getattr(lp, "state_names", ())) or tuple(f"x_{i + 1}" for i in range(res.x.shape[1]))
     if kind == "figure":
         from rpcsym.presentation.figures import save, use_agg
 
         use_agg()
         save(res.plot(), args.out)
     elif kind == "csv":
-        res.to_csv(args.out)
+        from rpcsym.core.export import write_csv
+
+        cols = {"t_s": res.t}
+        if res.seat_acceleration is not None:
+            cols["seat_acceleration_m_s2"] = res.seat_acceleration
+        cols.update({"stick_pct": res.stick, "u_pct": res.u})
+        cols.update({name: res.x[:, i] for i, name in enumerate(names)})
+        write_csv(args.out, cols)
     elif kind == "json":
-        res.to_json(args.out)
-    rate = res.growth_rate()
+        from rpcsym.core.export import write_json
+
+        write_json({**doc, "states": {name: res.x[:, i] for i, name in enumerate(names)}}, args.out)
     if args.json:
-        d = {"gain": args.gain, "delay_s": args.delay, "t_end_s": t_end, "step_s": res.step,
-             "rightmost_root": roots.rightmost, "growth_rate_1_s": rate, "unstable_count": roots.unstable_count,
-             "t_s": res.t, "seat_acceleration_m_s2": res.seat_acceleration, "stick_pct": res.stick, "u_pct": res.u}
+        d = dict(doc)
         if args.out:
             d["out"] = str(args.out)
         print_json(d)

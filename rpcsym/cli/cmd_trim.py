@@ -16,11 +16,17 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     add_json_argument(parser)
     parser.add_argument("--out", default=None, metavar="FILE.csv|.json|.png|.pdf|.svg",
                         help="also write the trim curves over C_T/sigma 0.04-0.10: .csv or .json the data "
-                             "(angles in rad), .png, .pdf or .svg the figure")
+                             "(angles in rad: beta0_rad, theta0_rad), .png, .pdf or .svg the figure")
+
+
+def _sweep_columns(sweep: dict) -> dict:
+    """The trim sweep with its angles named with their unit (``beta0_rad``, ``theta0_rad``)."""
+    return {(f"{k}_rad" if k in ("beta0", "theta0") else k): v for k, v in sweep.items()}
 
 
 def run(args: argparse.Namespace) -> int:
-    """Table (or ``--json``: the fields of :class:`rpcsym.model.hover_trim.TrimResult`) at ``ct_sigma`` of the parameters."""
+    """Table (or ``--json``: ``beta0_rad, beta0_deg, theta0_rad, theta0_deg, inflow, profile_drag, ct, ct_sigma``)
+    at ``ct_sigma`` of the parameters."""
     from rpcsym.model.hover_trim import trim, trim_sweep
 
     from rpcsym.cli.outputs import out_kind
@@ -40,17 +46,17 @@ def run(args: argparse.Namespace) -> int:
             elif kind == "csv":
                 from rpcsym.core.export import write_csv
 
-                write_csv(out, sweep)
+                write_csv(out, _sweep_columns(sweep))
             else:
                 from rpcsym.core.export import write_json
 
-                write_json(sweep, out)
+                write_json(_sweep_columns(sweep), out)
         except OSError as exc:
             raise ValueError(f"--out {args.out!r}: cannot write: {exc.strerror or exc}") from None
     if args.json:
-        d = result.to_dict()
-        d.update(beta0_deg=result.beta0_deg, theta0_deg=result.theta0_deg)
-        print_json(d)
+        from rpcsym.cli.records import trim_record
+
+        print_json(trim_record(result))
     else:
         print(result.table())
         if args.out:

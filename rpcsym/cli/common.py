@@ -34,7 +34,8 @@ Options
     residualized pitch of Table 3). An unknown name is refused (exit 2) with the valid names listed and the
     closest one suggested.
 ``--rigid-pitch``
-    Alias of ``--model rigid`` (rigid control chain, Table 2 model).
+    Alias of ``--model rigid`` (rigid control chain, Table 2 model). Given with a ``--model`` other than
+    ``rigid`` it is refused (one line, exit 2), in either order.
 
 A ``--set`` of a parameter that some generated model takes but the chosen
 model does not (e.g. the gross ``mass`` with a model without airframe recoil) is accepted with one warning
@@ -61,7 +62,7 @@ from rpcsym.model.hover_trim import apply_trim
 
 __all__ = [
     "add_params_arguments", "add_model_argument", "add_vehicle_arguments", "add_json_argument", "parse_set",
-    "params_from_args", "check_model_arg", "warn_unused_parameters", "model_and_params_from_args",
+    "params_from_args", "model_arg", "check_model_arg", "warn_unused_parameters", "model_and_params_from_args",
     "vehicle_from_args", "print_json", "to_jsonable", "format_table",
 ]
 
@@ -77,13 +78,34 @@ def add_params_arguments(parser: argparse.ArgumentParser) -> None:
 
 def add_model_argument(parser: argparse.ArgumentParser, default: str | None = DEFAULT_MODEL,
                        help_default: str | None = None) -> None:
-    """Add ``--model NAME`` and its alias ``--rigid-pitch`` (= ``--model rigid``), both into ``args.model``."""
+    """Add ``--model NAME`` (into ``args.model``, ``None`` when not given) and its alias ``--rigid-pitch``
+    (``args.rigid_pitch``); :func:`model_arg` resolves the two (``default`` when neither is given) and refuses
+    a conflict."""
     shown = help_default or default
-    parser.add_argument("--model", dest="model", default=default, metavar="NAME",
+    parser.add_argument("--model", dest="model", default=None, metavar="NAME",
                         help=f"generated model to run (`rpcsym models` lists them; default {shown}); a --set of a "
                              "parameter the model does not use warns once on stderr")
-    parser.add_argument("--rigid-pitch", dest="model", action="store_const", const="rigid",
-                        help="alias of --model rigid (rigid control chain, Table 2 model)")
+    parser.add_argument("--rigid-pitch", dest="rigid_pitch", action="store_true",
+                        help="alias of --model rigid (rigid control chain, Table 2 model; refused with another "
+                             "--model)")
+    parser.set_defaults(_model_default=default)
+
+
+def model_arg(args: argparse.Namespace) -> str | None:
+    """The model named by ``--model`` / ``--rigid-pitch`` (unchecked; the parser's default when neither is given).
+
+    Raises
+    ------
+    ValueError
+        ``--rigid-pitch`` together with a ``--model`` other than ``rigid`` (in either order).
+    """
+    name = getattr(args, "model", None)
+    if getattr(args, "rigid_pitch", False):
+        if name is not None and name != "rigid":
+            raise ValueError(f"--rigid-pitch conflicts with --model {name}: --rigid-pitch means --model rigid; "
+                             "give one of them")
+        return "rigid"
+    return name if name is not None else getattr(args, "_model_default", DEFAULT_MODEL)
 
 
 def add_vehicle_arguments(parser: argparse.ArgumentParser) -> None:
@@ -182,7 +204,7 @@ def warn_unused_parameters(args: argparse.Namespace, model: str, file=None) -> l
 def model_and_params_from_args(args: argparse.Namespace) -> tuple[str, Params]:
     """The checked ``--model`` (refused before any parameter work) and the parameter set; warns about unused
     ``--set`` parameters."""
-    model = check_model_arg(getattr(args, "model", None))
+    model = check_model_arg(model_arg(args))
     params = params_from_args(args)
     warn_unused_parameters(args, model)
     return model, params

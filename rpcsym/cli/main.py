@@ -24,8 +24,8 @@ class UsageError(Exception):
 
 
 class _Parser(argparse.ArgumentParser):
-    def error(self, message):  # one line, exit 2, no usage dump
-        sys.stderr.write(f"rpcsym: error: {message}\n")
+    def error(self, message):  # one line, exit 2, no usage dump; the sub-command's name kept ("rpcsym roots")
+        sys.stderr.write(f"{self.prog}: error: {message}\n")
         raise SystemExit(2)
 
 

@@ -16,15 +16,19 @@ DATA_SUFFIXES = (".csv", ".json")
 FIGURE_SUFFIXES = (".png", ".pdf", ".svg")
 
 
-def add_out_argument(parser: argparse.ArgumentParser, what: str, data: bool = True) -> None:
-    """``--out FILE`` (optional): ``what`` is e.g. "the Bode plot"."""
+def add_out_argument(parser: argparse.ArgumentParser, what: str, data: bool = True, figure: bool = True) -> None:
+    """``--out FILE`` (optional): ``what`` is e.g. "the Bode plot"; ``figure=False``: data only (.csv, .json)."""
+    if not figure:
+        parser.add_argument("--out", default=None, metavar="FILE.csv|.json",
+                            help=f"write {what}: .csv or .json (by the extension)")
+        return
     kinds = "FILE.csv|.json|.png|.pdf|.svg" if data else "FILE.png|.pdf|.svg"
     text = (f"write {what}: .csv or .json the data, .png, .pdf or .svg the figure (by the extension)" if data
             else f"write {what} (.png, .pdf or .svg)")
     parser.add_argument("--out", default=None, metavar=kinds, help=text)
 
 
-def out_kind(path: str | None, data: bool = True) -> str | None:
+def out_kind(path: str | None, data: bool = True, figure: bool = True) -> str | None:
     """``"csv"``, ``"json"``, ``"figure"`` or ``None`` (no ``--out``).
 
     Raises
@@ -37,10 +41,11 @@ def out_kind(path: str | None, data: bool = True) -> str | None:
         return None
     p = output_file(path, "--out")  # '' and an existing directory are refused (rpcsym.core.outputs)
     suffix = p.suffix.lower()
-    allowed = (DATA_SUFFIXES if data else ()) + FIGURE_SUFFIXES
+    allowed = (DATA_SUFFIXES if data else ()) + (FIGURE_SUFFIXES if figure else ())
     if suffix not in allowed:
         raise ValueError(f"--out {path!r}: unknown extension {suffix or '(none)'!r}; allowed: "
-                         + ", ".join(allowed) + (" (data: .csv, .json; figure: .png, .pdf, .svg)" if data else ""))
+                         + ", ".join(allowed) + (" (data: .csv, .json; figure: .png, .pdf, .svg)"
+                                                 if data and figure else ""))
     if p.parent != Path("") and not p.parent.is_dir():
         raise ValueError(f"--out {path!r}: folder {str(p.parent)!r} does not exist")
     return suffix[1:] if suffix in DATA_SUFFIXES else "figure"
@@ -57,20 +62,26 @@ def emit_response_data(kind: str | None, args: argparse.Namespace, resp, label: 
     """Write a response's data for ``--out FILE.csv|.json`` and print it for ``--json``.
 
     ``resp`` has ``to_dict()`` and ``to_csv(path)`` (:class:`rpcsym.analysis.freqresp.BodeResponse`,
-    ``NyquistResponse``); ``label`` names the loop. Returns ``True`` when the JSON was printed (the command
+    ``NyquistResponse``); ``label`` names the loop. The response's figure label (mathtext) is written as plain
+    text in ``label`` and as it is in ``label_tex``. Returns ``True`` when the JSON was printed (the command
     then prints nothing else).
     """
+    from rpcsym.cli.records import plain_text
+
+    body = resp.to_dict()
+    tex = body.pop("label", None)
+    doc = {"loop": label, "label": plain_text(tex), "label_tex": tex, **body}
     if kind == "csv":
         resp.to_csv(args.out)
     elif kind == "json":
         from rpcsym.core.export import write_json
 
-        write_json({"loop": label, **resp.to_dict()}, args.out)
+        write_json(doc, args.out)
     if not args.json:
         return False
     from rpcsym.cli.common import print_json
 
-    d = {"loop": label, **resp.to_dict()}
+    d = dict(doc)
     if args.out:
         d["out"] = str(args.out)
     print_json(d)
