@@ -16,13 +16,13 @@ import numpy as np
 import pytest
 
 from rpcsym import Rotorcraft, bo105
-from rpcsym.cli.common import (add_vehicle_arguments, format_table, params_from_args, parse_set, print_json,
+from rpcsym.cli.common import (add_vehicle_arguments, format_table, model_arg, params_from_args, parse_set, print_json,
                                to_jsonable, vehicle_from_args)
 from rpcsym.cli.main import main
 from rpcsym.parameters.registry import NAMES, SPEC_BY_NAME
 from systems import multiset_close
 
-MODE_KEYS = {"name", "label", "real", "imag", "freq_hz", "damping_ratio", "damping_percent", "content"}
+MODE_KEYS = {"name", "label", "real_rad_s", "imag_rad_s", "freq_hz", "damping_ratio", "content"}
 #: keys of a mode that are neither floats nor the ones above
 MODE_OTHER_KEYS = {"kind", "participation"}
 
@@ -41,9 +41,9 @@ def all_roots(modes_json):
     """The 12 eigenvalues from the JSON entries: each complex entry stands for a conjugate pair."""
     out = []
     for m in modes_json:
-        lam = complex(m["real"], m["imag"])
+        lam = complex(m["real_rad_s"], m["imag_rad_s"])
         out.append(lam)
-        if m["imag"] > 0 and m["freq_hz"] > 0:
+        if m["imag_rad_s"] > 0 and m["freq_hz"] > 0:
             out.append(lam.conjugate())
     return out
 
@@ -58,24 +58,23 @@ def test_modes_json_schema_and_values(capsys, rigid):
     rc, out, err = run_cli(capsys, *argv)
     assert rc == 0 and err == ""
     doc = json.loads(out)
-    assert set(doc) == {"modes"}
+    assert set(doc) == {"model", "modes"} and doc["model"] == ("rigid" if rigid else "residualized")
     modes = doc["modes"]
     names = [m["name"] for m in modes]
     assert len(names) == len(set(names))
     for m in modes:
         assert set(m) == MODE_KEYS | MODE_OTHER_KEYS
         assert sum(m["participation"].values()) == pytest.approx(1.0, rel=1e-12)
-        assert m["damping_percent"] == pytest.approx(100 * m["damping_ratio"], rel=1e-15)
         assert isinstance(m["name"], str)
         assert m["label"] is None or isinstance(m["label"], str)
         assert isinstance(m["content"], dict) and sum(m["content"].values()) == pytest.approx(1.0, abs=1e-9)
         for k in MODE_KEYS - {"name", "label", "content"}:
             assert isinstance(m[k], float) and math.isfinite(m[k])
-        assert m["imag"] >= 0
-        lam = complex(m["real"], m["imag"])
-        assert m["freq_hz"] == pytest.approx(m["imag"] / (2 * math.pi), abs=1e-12)
+        assert m["imag_rad_s"] >= 0
+        lam = complex(m["real_rad_s"], m["imag_rad_s"])
+        assert m["freq_hz"] == pytest.approx(m["imag_rad_s"] / (2 * math.pi), abs=1e-12)
         if abs(lam) > 1e-3:
-            assert m["damping_ratio"] == pytest.approx(-m["real"] / abs(lam), rel=1e-12)
+            assert m["damping_ratio"] == pytest.approx(-m["real_rad_s"] / abs(lam), rel=1e-12)
     # every eigenvalue of the vehicle, computed independently from its state matrix
     v = Rotorcraft(residualize=not rigid)
     A = v.state_space()[0]
@@ -93,9 +92,11 @@ def test_modes_set_and_params_file_agree(capsys, tmp_path):
     assert rc == 0
     via_file = json.loads(out)["modes"]
     assert via_set == via_file
-    expected = Rotorcraft(bo105().replace(nu_zeta=0.7, lock_number=5.5)).modes().to_dict()["modes"]
+    from rpcsym.cli.records import mode_records
+
+    expected = mode_records(Rotorcraft(bo105().replace(nu_zeta=0.7, lock_number=5.5)).modes().to_dict())
     assert via_set == expected
-    nominal = Rotorcraft().modes().to_dict()["modes"]
+    nominal = mode_records(Rotorcraft().modes().to_dict())
     assert via_set != nominal  # the option really changed the vehicle
 
 
@@ -256,4 +257,4 @@ def test_format_table_and_vehicle_arguments():
     parser = argparse.ArgumentParser()
     add_vehicle_arguments(parser)
     ns = parser.parse_args(["--set", "nu_zeta=0.7", "--params", "f.toml", "--rigid-pitch"])
-    assert ns.set == ["nu_zeta=0.7"] and ns.params_file == "f.toml" and ns.model == "rigid"
+    assert ns.set == ["nu_zeta=0.7"] and ns.params_file == "f.toml" and model_arg(ns) == "rigid"

@@ -74,7 +74,7 @@ def test_every_json_parses_and_uses_the_key_scheme(name, capsys):
 def test_modes_json_has_damping_ratio_and_content(capsys):
     rc, out, _ = run(capsys, ["modes", "--json"])
     m = json.loads(out)["modes"][0]
-    assert {"damping_ratio", "damping_percent", "participation"} <= set(m)
+    assert {"damping_ratio", "participation", "content"} <= set(m) and "damping_percent" not in m
 
 
 @pytest.mark.parametrize("cmd", [["bode"], ["nyquist"], ["map"], ["simulate", "--gain", "1", "--delay", "0.1"]])

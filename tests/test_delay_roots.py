@@ -219,7 +219,7 @@ def test_cli_roots_json(real_loop, capsys):
     ref = rightmost_roots(real_loop, 2.5, 0.14, n=10)
     assert out["unstable_count"] == ref.unstable_count
     assert out["delay_s"] == 0.14 and "delay" not in out
-    got = np.array([r["real"] + 1j * r["imag"] for r in out["roots"]])
+    got = np.array([r["real_rad_s"] + 1j * r["imag_rad_s"] for r in out["roots"]])
     np.testing.assert_allclose(got, ref.roots, rtol=1e-12)
     assert np.all(np.diff(got.real) <= 1e-12)  # rightmost first
     assert main(["roots", "--pilot", "2", "--gain", "1", "--delay", "0.1", "--set", "nu_zeta=0.75", "--n-roots", "3"]) == 0

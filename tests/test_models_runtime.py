@@ -171,7 +171,18 @@ def test_rigid_pitch_is_an_alias(capsys):
     rc, a, _ = run_cli(capsys, "modes", "--rigid-pitch", "--json")
     rc2, b, _ = run_cli(capsys, "modes", "--model", "rigid", "--json")
     assert rc == rc2 == 0 and a == b
-    assert json.loads(a) == Rotorcraft(model="rigid").modes().to_dict()
+    from rpcsym.cli.records import mode_records
+
+    assert json.loads(a)["modes"] == mode_records(Rotorcraft(model="rigid").modes().to_dict())
+
+
+@pytest.mark.parametrize("order", [("--rigid-pitch", "--model", "detailed"), ("--model", "detailed", "--rigid-pitch")])
+def test_rigid_pitch_with_another_model_is_refused_in_either_order(capsys, order):
+    rc, out, err = run_cli(capsys, "modes", *order)
+    assert rc == 2 and out == ""
+    assert err.startswith("rpcsym modes: error: --rigid-pitch conflicts with --model detailed") and err.count("\n") == 1
+    rc, _, err = run_cli(capsys, "modes", "--rigid-pitch", "--model", "rigid", "--json")
+    assert rc == 0  # the same model twice is no conflict
 
 
 def test_montecarlo_spec_model(fake):

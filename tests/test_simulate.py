@@ -118,7 +118,7 @@ def test_cli_simulate(tmp_path, capsys, real_loop):
     data = json.loads(capsys.readouterr().out)
     assert out.stat().st_size > 10_000
     ref = rightmost_roots(real_loop, 2.5, 0.14, n=2)
-    assert data["rightmost_root"]["real"] == pytest.approx(ref.rightmost.real, rel=1e-12)
+    assert data["rightmost_root"]["real_rad_s"] == pytest.approx(ref.rightmost.real, rel=1e-12)
     assert data["unstable_count"] == ref.unstable_count
     assert data["t_end_s"] == 3.0 and data["step_s"] > 0 and data["delay_s"] == 0.14
     assert data["t_s"][-1] == pytest.approx(3.0, abs=data["step_s"])
@@ -137,6 +137,15 @@ def test_cli_simulate_data_out_and_no_out(tmp_path, capsys):
     csv_out = tmp_path / "sim.csv"
     assert main(["simulate", "--gain", "2", "--delay", "0.1", "--t-end", "1", "--out", str(csv_out)]) == 0
     back = SimulationResult.read_csv(csv_out)
+    with csv_out.open() as fh:
+        head = fh.readline().strip().split(",")
+    from rpcsym import Rotorcraft
+    from rpcsym.model.loops import loop
+    from rpcsym.model.pilot_models import pilot
+
+    names = list(loop(Rotorcraft(), pilot(1)).state_names)
+    assert head[head.index("y") + 1:head.index("gain")] == names  # the states by name (beta_1c, ...)
+    assert names[0] == "beta_1c" and back.x.shape[1] == len(names)
     assert back.gain == 2.0 and back.delay == 0.1 and back.t[-1] == pytest.approx(1.0, abs=back.step)
     capsys.readouterr()
     assert main(["simulate", "--gain", "2", "--delay", "0.1", "--t-end", "1"]) == 0

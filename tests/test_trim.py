@@ -129,7 +129,7 @@ def test_cli_trim(capsys, tmp_path):
     assert main(["trim", "--set", "ct_sigma=0.07", "--json", "--out", str(tmp_path / "trim.png")]) == 0
     doc = json.loads(capsys.readouterr().out)
     t = trim(rpcsym.bo105(), 0.07)
-    assert doc["theta0"] == t.theta0 and doc["beta0"] == t.beta0 and doc["ct_sigma"] == 0.07
+    assert doc["theta0_rad"] == t.theta0 and doc["beta0_rad"] == t.beta0 and doc["ct_sigma"] == 0.07
     assert (tmp_path / "trim.png").read_bytes()[:4] == b"\x89PNG"
     assert main(["trim"]) == 0
     assert "theta0" in capsys.readouterr().out

@@ -118,18 +118,23 @@ class SimulationResult:
 
         return cls.from_dict(read_json(path))
 
-    def to_csv(self, path) -> None:
-        """Write the columns ``t_s, seat_acceleration_m_s2`` (if any), ``stick_pct, u_pct, y``, the states
-        ``x_1 ... x_n`` and the constant columns ``gain, delay_s, step_s`` (one plain table, no comment lines).
-        Read back with :meth:`read_csv`."""
+    def to_csv(self, path, state_names=None) -> None:
+        """Write the columns ``t_s, seat_acceleration_m_s2`` (if any), ``stick_pct, u_pct, y``, the states (named
+        ``state_names``, e.g. :attr:`rpcsym.model.loops.Loop.state_names`; default ``x_1 ... x_n``) and the
+        constant columns ``gain, delay_s, step_s`` (one plain table, no comment lines). Read back with
+        :meth:`read_csv`."""
         from rpcsym.core.export import write_csv
+
+        names = [f"x_{i + 1}" for i in range(self.x.shape[1])] if state_names is None else list(state_names)
+        if len(names) != self.x.shape[1] or len(set(names)) != len(names):
+            raise ValueError(f"state_names: expected {self.x.shape[1]} distinct names, got {len(names)}")
 
         n = self.t.size
         cols = {"t_s": self.t}
         if self.seat_acceleration is not None:
             cols["seat_acceleration_m_s2"] = self.seat_acceleration
         cols.update({"stick_pct": self.stick, "u_pct": self.u, "y": self.y})
-        cols.update({f"x_{i + 1}": self.x[:, i] for i in range(self.x.shape[1])})
+        cols.update({name: self.x[:, i] for i, name in enumerate(names)})
         cols.update({"gain": np.full(n, self.gain), "delay_s": np.full(n, self.delay), "step_s": np.full(n, self.step)})
         write_csv(path, cols)
 
@@ -139,7 +144,8 @@ class SimulationResult:
         from rpcsym.core.export import read_csv
 
         c = read_csv(path)
-        xs = sorted((k for k in c if k.startswith("x_")), key=lambda k: int(k[2:]))
+        known = {"t_s", "seat_acceleration_m_s2", "stick_pct", "u_pct", "y", "gain", "delay_s", "step_s"}
+        xs = [k for k in c if k not in known]  # the states, in the file's order
         return cls(t=c["t_s"], x=np.column_stack([c[k] for k in xs]), y=c["y"], u=c["u_pct"],
                    seat_acceleration=c.get("seat_acceleration_m_s2"), gain=float(c["gain"][0]),
                    delay=float(c["delay_s"][0]), step=float(c["step_s"][0]))

@@ -59,4 +59,6 @@ def run(args: argparse.Namespace) -> int:
     print(format_table(["f (Hz)", "|H_nom| (-)", "|H_nom| (dB)", "arg H_nom (deg)"], rows))
     print(f"({resp.freq_hz.size} frequencies: {resp.n_grid} of the grid (--n), {resp.n_refined} inserted where H_nom "
           "changes fast" + ("" if args.out else "; all points: --json or --out FILE.csv; figure: --out FILE.png") + ")")
+    if args.out:
+        print(f"wrote {args.out}")
     return 0

@@ -60,4 +60,6 @@ def run(args: argparse.Namespace) -> int:
     print(f"{lp!r}")
     for line in lowest_point_lines(smap):
         print(line)
+    if args.out:
+        print(f"wrote {args.out}")
     return 0

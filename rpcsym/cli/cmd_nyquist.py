@@ -59,6 +59,5 @@ def run(args: argparse.Namespace) -> int:
           f"{resp.n_grid} of the grid, {resp.n_refined} inserted by the refinement)")
     for line in resp.verdict.lines():
         print(line)
-    if not args.out:
-        print("(the curve: --json or --out FILE.csv; figure: --out FILE.png)")
+    print(f"wrote {args.out}" if args.out else "(the curve: --json or --out FILE.csv; figure: --out FILE.png)")
     return 0

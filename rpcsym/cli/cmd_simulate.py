@@ -73,14 +73,7 @@ def run(args: argparse.Namespace) -> int:
         use_agg()
         save(res.plot(), args.out)
     elif kind == "csv":
-        from rpcsym.core.export import write_csv
-
-        cols = {"t_s": res.t}
-        if res.seat_acceleration is not None:
-            cols["seat_acceleration_m_s2"] = res.seat_acceleration
-        cols.update({"stick_pct": res.stick, "u_pct": res.u})
-        cols.update({name: res.x[:, i] for i, name in enumerate(names)})
-        write_csv(args.out, cols)
+        res.to_csv(args.out, state_names=names)
     elif kind == "json":
         from rpcsym.core.export import write_json
 
