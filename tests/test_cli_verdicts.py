@@ -255,3 +255,28 @@ def test_out_csv_and_json_hold_what_json_prints(cmd, key, capsys, tmp_path):
 def test_data_only_out_refuses_a_figure_before_any_work(capsys, tmp_path):
     rc, _, err = run(capsys, "modes", "--out", str(tmp_path / "m.png"))
     assert rc == 2 and "unknown extension" in err and not (tmp_path / "m.png").exists()
+
+
+# --- which kernel runs -------------------------------------------------------------------------------------------
+def test_models_says_which_kernel_runs(capsys):
+    from rpcsym.cli.kernel_info import cache_folder
+
+    rc, out, err = run(capsys, "models", "--json")
+    assert rc == 0, err
+    for m in json.loads(out)["models"]:
+        assert m["kernel"] in ("native", "python") and m["kernel_reason"]
+        assert (m["native_cache"] == str(cache_folder())) == (m["kernel"] == "native")
+    rc, text, _ = run(capsys, "models")
+    assert text.count("  kernel:     ") == len(json.loads(out)["models"])
+
+
+def test_rpcsym_native_0_turns_the_compiled_kernel_off():
+    import os
+    import subprocess
+    import sys
+
+    env = dict(os.environ, RPCSYM_NATIVE="0", MPLBACKEND="Agg")
+    out = subprocess.run([sys.executable, "-m", "rpcsym.cli.main", "models", "--json"], env=env, check=True,
+                         capture_output=True, text=True, timeout=600).stdout
+    models = json.loads(out)["models"]
+    assert models and all(m["kernel"] == "python" and "RPCSYM_NATIVE" in m["kernel_reason"] for m in models)

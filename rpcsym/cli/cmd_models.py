@@ -17,11 +17,15 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 def run(args: argparse.Namespace) -> int:
     """One block per model; ``--json`` prints ``{"default": NAME, "models": [{"name", "description",
-    "options", "states", "parameters", "cyclic"}, ...]}``."""
+    "options", "states", "parameters", "cyclic", "kernel", "kernel_reason", "native_cache"}, ...]}`` (``kernel``:
+    ``native``, the compiled C kernel, or ``python``, and why: :mod:`rpcsym.cli.kernel_info`)."""
+    from rpcsym.cli.kernel_info import kernel_line, kernel_status
+
     models = available_models()
     default = resolve_model(None)
+    status = {name: kernel_status(name) for name in models}
     if args.json:
-        print_json({"default": default, "models": [m.to_dict() for m in models.values()]})
+        print_json({"default": default, "models": [{**m.to_dict(), **status[m.name]} for m in models.values()]})
         return 0
     for i, m in enumerate(models.values()):
         if i:
@@ -32,4 +36,5 @@ def run(args: argparse.Namespace) -> int:
         print(f"  states:     {', '.join(m.states)} ({len(m.states)} coordinates; cyclic: "
               f"{', '.join(m.cyclic) or '-'})")
         print(f"  parameters: {', '.join(m.parameters)}")
+        print(f"  kernel:     {kernel_line(status[m.name])}")
     return 0
