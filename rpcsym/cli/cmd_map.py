@@ -21,7 +21,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     add_out_argument(parser, "the map (data: the branches on the frequency grid)")
     parser.add_argument("--tau-max", dest="tau_max_s", type=float, default=DEFAULT_DELAY_RANGE_S, metavar="S",
                         help=f"largest delay drawn (s, default {DEFAULT_DELAY_RANGE_S:g}, as in the report)")
-    parser.add_argument("--unit", choices=("ms", "s"), default="ms", help="unit of the delay axis (default ms)")
+    parser.add_argument("--unit", choices=("ms", "s"), default="s",
+                        help="unit of the delay axis (default s, as the report's and the studies' figures)")
     add_frequency_arguments(parser, f_min_hz=None)
     add_json_argument(parser)
 

@@ -49,9 +49,15 @@ def _write_map(lp, args) -> None:
     if args.gain > 0 and not lo <= args.gain <= hi:
         dd_map = count_map(lp, delays=dd_map.delays, gains=np.geomspace(min(lo, args.gain / 2), max(hi, 2 * args.gain),
                                                                          400))
-    ax = dd_map.plot(points=[(args.delay, args.gain, f"G_Y = {args.gain:g}, tau_Y = {1e3 * args.delay:g} ms")])
-    ax.figure.tight_layout()
-    save(ax.figure, args.map_out)
+    from rpcsym.core.labels import math_label
+
+    ax = dd_map.plot(unit="s", points=[(args.delay, args.gain,
+                                        math_label(f"G_Y = {args.gain:g}, tau_Y = {1e3 * args.delay:g} ms"))])
+    ax.legend(loc="upper center", bbox_to_anchor=(0.5, -0.13), ncol=2, fontsize=8, frameon=False)  # off the data
+    fig = ax.figure
+    fig.set_size_inches(8.0, 5.6)
+    fig.subplots_adjust(bottom=0.22)
+    save(fig, args.map_out)
 
 
 def run(args: argparse.Namespace) -> int:
@@ -95,4 +101,6 @@ def run(args: argparse.Namespace) -> int:
     if res.fixed.size:
         print(f"fixed roots (not moved by the loop): " + ", ".join(f"{z:.3g}" for z in res.fixed))
     print(f"unstable closed-loop roots: {res.unstable_count}")
+    if args.map_out is not None:
+        print(f"wrote {args.map_out}")
     return 0

@@ -240,6 +240,9 @@ def count_map_figure(cmap, min_point=None, marks: Sequence[tuple[float, float, s
         fig.clear()
     ax = fig.add_subplot(1, 1, 1)
     cmap.plot(ax=ax, unit="s", points=[(SIMULATOR_POINT[0], SIMULATOR_POINT[1], SIMULATOR_LABEL)], nominal_gain=1.0)
+    from rpcsym.studies.plotting import draw_paper_minimum
+
+    draw_paper_minimum(ax)  # the paper's pilot-1 minimum beside ours
     if min_point is not None:
         g, t, f = (float(v) for v in min_point)
         ax.plot([t], [g], marker="o", markersize=8, color="white", markeredgecolor="black", linestyle="none",

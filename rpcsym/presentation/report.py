@@ -338,7 +338,8 @@ def _parameters_markdown(params: Params) -> str:
 def _progress(total: int, disable: bool):
     from tqdm import tqdm
 
-    return tqdm(total=total, desc="rpcsym report", unit="step", file=sys.stderr, disable=disable,
+    # None: tqdm draws only on a terminal (no carriage-return frames into a log file, as `study all`)
+    return tqdm(total=total, desc="rpcsym report", unit="step", file=sys.stderr, disable=True if disable else None,
                 dynamic_ncols=True)
 
 
@@ -724,6 +725,11 @@ def write_report(out: str | Path = "report", params: Params | None = None, optio
         write_json(out / "modes.json", cmp, indent=1)
         save(_modes_figure(cmp), out / "modes.png", dpi=options.dpi)
         (out / "parameters.md").write_text(_parameters_markdown(params), encoding="utf-8")
+        from rpcsym.presentation.agreement import agreement_markdown, paper_statements
+
+        statements = paper_statements(params, model=options.model, n=options.n_freq)
+        (out / "agreement.md").write_text(agreement_markdown(statements), encoding="utf-8")
+        write_json(out / "agreement.json", [r.to_dict() for r in statements], indent=1)
         bar.update()
 
         # trim
@@ -740,6 +746,9 @@ def write_report(out: str | Path = "report", params: Params | None = None, optio
                             f"{sweep['profile_drag'][i]:.8g}"])
         bar.update()
 
+        n_ok = sum(1 for r in statements if r.agrees)
+        index += [f"[The paper beside rpcsym](agreement.md): every paper statement rpcsym checks, with ours "
+                  f"({n_ok} of {len(statements)} agree)", ""]
         index += ["## Vehicle", "",
                   "- [Modes beside Tables 2 and 3](modes.md) ([data](modes.json)), "
                   "![eigenvalues](modes.png)",

@@ -17,7 +17,34 @@ if TYPE_CHECKING:  # pragma: no cover
     from rpcsym.studies.cases import StudyResult
 
 __all__ = ["study_figure", "case_styles", "SIMULATOR_POINT", "SIMULATOR_STYLE", "SIMULATOR_LABEL",
-           "legend_rows_height"]
+           "legend_rows_height", "PAPER_MINIMUM", "PAPER_LAG_PEAK_HZ", "draw_paper_minimum", "draw_paper_lag_peak"]
+
+#: The paper's pilot-1 minimum of the boundary (docs/model.md sec. 17): "G slightly above 1, about 200 ms", on
+#: the lag regressive mode; drawn (and checked, ``report/agreement.md``) as the band gain 1-1.3, delay 150-250 ms.
+PAPER_MINIMUM = {"gain": (1.0, 1.3), "delay_s": (0.15, 0.25)}
+PAPER_MINIMUM_LABEL = r"paper: pilot-1 minimum, $G_Y$ slightly above 1 at about 200 ms"
+#: The paper's lag regressive peak of ``|H_YC|``, "near 2 Hz" (Table 3: 2.223 Hz); the band drawn and checked.
+PAPER_LAG_PEAK_HZ = (1.8, 2.4)
+PAPER_LAG_PEAK_LABEL = "paper: lag regressive peak near 2 Hz (Table 3: 2.22 Hz)"
+_PAPER_STYLE = {"facecolor": "none", "edgecolor": "tab:purple", "hatch": "////", "linewidth": 1.2, "zorder": 4}
+
+
+def draw_paper_minimum(ax, scale: float = 1.0, label: bool = True):
+    """The paper's pilot-1 minimum (:data:`PAPER_MINIMUM`) as a hatched box on a map axis (delays times
+    ``scale``: 1 for s, 1e3 for ms). Returns the patch."""
+    from matplotlib.patches import Rectangle
+
+    (g0, g1), (d0, d1) = PAPER_MINIMUM["gain"], PAPER_MINIMUM["delay_s"]
+    patch = Rectangle((scale * d0, g0), scale * (d1 - d0), g1 - g0, label=PAPER_MINIMUM_LABEL if label else None,
+                      **_PAPER_STYLE)
+    ax.add_patch(patch)
+    return patch
+
+
+def draw_paper_lag_peak(ax, label: bool = True):
+    """The paper's lag regressive peak (:data:`PAPER_LAG_PEAK_HZ`) as a shaded band on a frequency axis."""
+    lo, hi = PAPER_LAG_PEAK_HZ
+    return ax.axvspan(lo, hi, color="tab:purple", alpha=0.12, zorder=0, label=PAPER_LAG_PEAK_LABEL if label else None)
 
 
 #: The flight-simulator PAO (docs/model.md sec. 14): gain 2.5 x nominal at 100 ms added + about 40 ms latency.
@@ -71,7 +98,8 @@ def study_figure(result: "StudyResult", fig=None, max_delay_s: float = 0.6, show
     else:
         fig.clear()
     with_sim = all(r.case.g1c is None for r in result.results)
-    n_labels = len(result.results) + int(show_branches) + int(with_sim)
+    with_paper = result.study.name == "pilots" or any(r.label == "nominal" for r in result.results)
+    n_labels = len(result.results) + int(show_branches) + int(with_sim) + 2 * int(with_paper)
     ncol = min(3, n_labels)
     legend_h = legend_rows_height(n_labels, ncol)
     # x label (about 0.55 in) + the legend below it, no empty band between them
@@ -110,6 +138,9 @@ def study_figure(result: "StudyResult", fig=None, max_delay_s: float = 0.6, show
     if with_sim:
         ax_map.plot([SIMULATOR_POINT[0]], [SIMULATOR_POINT[1]], label=SIMULATOR_LABEL, **SIMULATOR_STYLE)
         g_lo, g_hi = min(g_lo, SIMULATOR_POINT[1]), max(g_hi, SIMULATOR_POINT[1])
+    if with_paper:
+        draw_paper_minimum(ax_map)
+        g_lo = min(g_lo, PAPER_MINIMUM["gain"][0])
     ax_map.set_yscale("log")
     ax_map.set_xlim(0.0, max_delay_s)
     # the band that matters: every case's boundary over the drawn delays, the minima and G_Y = 1 (the far
@@ -137,8 +168,15 @@ def study_figure(result: "StudyResult", fig=None, max_delay_s: float = 0.6, show
         ax.grid(True, which="both", alpha=0.3)
     f0 = result.nominal.f_hz
     ax_ph.set_xlim(f0[0], f0[-1])
+    if with_paper:
+        draw_paper_lag_peak(ax_mag)
+        draw_paper_lag_peak(ax_ph, label=False)
 
     handles, labels = ax_map.get_legend_handles_labels()
+    if with_paper:
+        h2, l2 = ax_mag.get_legend_handles_labels()
+        handles, labels = handles + [h for h, t in zip(h2, l2) if t == PAPER_LAG_PEAK_LABEL], \
+            labels + [t for t in l2 if t == PAPER_LAG_PEAK_LABEL]
     fig.legend(handles, labels, loc="lower center", ncol=ncol, fontsize=9, frameon=False,
                bbox_to_anchor=(0.5, 0.01))
     fig.suptitle(math_label(f"Study {result.study.section}: {result.study.title} (pilot 1 unless stated; hover, SLS)"),
