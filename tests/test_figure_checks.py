@@ -217,3 +217,92 @@ def test_study_cache_reuses_equal_cases_only():
         np.testing.assert_array_equal(x.critical_gain, y.critical_gain)
         assert (x.window_min_gain, x.window_min_delay_s) == (y.window_min_gain, y.window_min_delay_s)
     assert a.nominal.stability_map is b.nominal.stability_map
+
+
+# --- issue 22: the paper beside our figures, legends off the data, no raw names ---------------------------------
+def test_study_figure_draws_the_paper_beside_ours(couplings):
+    from matplotlib.patches import Rectangle
+
+    from rpcsym.studies.plotting import PAPER_LAG_PEAK_HZ, PAPER_MINIMUM
+
+    fig = couplings.plot()
+    drawn(fig)
+    ax_map, ax_mag = fig.axes[0], fig.axes[1]
+    boxes = [p for p in ax_map.patches if isinstance(p, Rectangle) and "paper" in (p.get_label() or "")]
+    assert len(boxes) == 1
+    b = boxes[0]
+    assert (b.get_x(), b.get_x() + b.get_width()) == pytest.approx(PAPER_MINIMUM["delay_s"])
+    assert (b.get_y(), b.get_y() + b.get_height()) == pytest.approx(PAPER_MINIMUM["gain"])
+    lo, hi = ax_map.get_ylim()
+    assert lo <= PAPER_MINIMUM["gain"][0], "the paper's minimum is inside the gain axis"
+    bands = [p for p in ax_mag.patches if "paper" in (p.get_label() or "")]
+    assert len(bands) == 1
+    band = bands[0]
+    xs = ([band.get_x(), band.get_x() + band.get_width()] if isinstance(band, Rectangle)
+          else np.asarray(band.get_xy())[:, 0])  # axvspan: a Rectangle (matplotlib >= 3.9) or a Polygon
+    assert min(xs) == pytest.approx(PAPER_LAG_PEAK_HZ[0]) and max(xs) == pytest.approx(PAPER_LAG_PEAK_HZ[1])
+    labels = fig.legends[0].get_texts()
+    assert sum("paper" in t.get_text() for t in labels) == 2
+    plt.close(fig)
+
+
+def test_trim_legend_does_not_hide_the_reference_markers():
+    from rpcsym.model.hover_trim import trim, trim_sweep
+    from rpcsym.parameters.values import bo105
+
+    p = bo105()
+    fig = figures.trim_figure(trim_sweep(p), trim(p))
+    r = drawn(fig)
+    for ax in fig.axes:
+        legend = ax.get_legend().get_window_extent(r)
+        for ln in ax.get_lines():
+            if ln.get_linestyle() in ("None", "none", "") and ln.get_marker() not in ("None", "none", ""):
+                for xy in np.column_stack([ln.get_xdata(), ln.get_ydata()]):
+                    x, y = ax.transData.transform(xy)
+                    assert not (legend.x0 <= x <= legend.x1 and legend.y0 <= y <= legend.y1), ln.get_label()
+    plt.close(fig)
+
+
+def test_every_parameter_label_is_words_or_symbols():
+    from rpcsym.core.labels import parameter_label
+    from rpcsym.parameters.registry import SPECS
+
+    raw = [s.name for s in SPECS if "_" in outside_math(parameter_label(s.name))]
+    assert not raw, f"labels with a raw code name: {raw}"
+
+
+def test_nyquist_figure_legend_off_the_curve(nominal_loop):
+    from rpcsym.analysis.freqresp import nyquist_response
+
+    resp = nyquist_response(nominal_loop, 2.35, 0.221, n=400)
+    fig, ax = plt.subplots(figsize=(6.5, 6))
+    resp.plot(ax=ax)
+    fig.tight_layout()
+    r = drawn(fig)
+    assert not overlaps(ax.get_legend().get_window_extent(r), ax.get_window_extent(r))
+    labels = [t.get_text() for t in ax.get_legend().get_texts()]
+    assert any(lab.startswith("closest to -1") for lab in labels)
+    plt.close(fig)
+
+
+def test_roots_map_legend_off_the_data_and_in_mathtext(tmp_path, capsys, monkeypatch):
+    from rpcsym.cli import cmd_roots
+
+    seen = {}
+
+    def keep(fig, path, dpi=150):
+        seen["fig"] = fig
+        return path
+
+    monkeypatch.setattr("rpcsym.presentation.figures.save", keep)
+    out = tmp_path / "r.png"
+    from rpcsym.cli.main import main
+
+    assert main(["roots", "--gain", "2", "--delay", "0.14", "--map", str(out)]) == 0
+    assert f"wrote {out}" in capsys.readouterr().out
+    fig = seen["fig"]
+    r = drawn(fig)
+    ax = fig.axes[0]
+    assert not overlaps(ax.get_legend().get_window_extent(r), ax.get_window_extent(r))
+    assert not plain_notation(fig)
+    plt.close(fig)

@@ -79,6 +79,12 @@ PARAMETER_SYMBOLS: dict[str, tuple[str, str]] = {
     "cxy": (r"$C_{XY}$", "stick cross-coupling"),
     "g1c": (r"$G_{1C}$", "lateral gearing"),
     "g1s": (r"$G_{1S}$", "longitudinal gearing"),
+    "mass": (r"$m$", "gross mass"),
+    "flexure_coupling": (r"$R$", "flexure coupling"),
+    "flexure_flap_frequency": (r"$\nu_{\beta,f}$", "flexure flap frequency"),
+    "flexure_lag_frequency": (r"$\nu_{\zeta,f}$", "flexure lag frequency"),
+    "flexure_pitch_offset": (r"$\theta_f$", "flexure pitch offset"),
+    "flap_hinge_offset": (r"$e_\beta/R$", "flap hinge offset"),
 }
 
 
@@ -94,6 +100,7 @@ def math_label(text: str) -> str:
 
 
 def parameter_label(name: str) -> str:
-    """``"<symbol> <meaning>"`` of a parameter (the name itself when it has no symbol)."""
+    """``"<symbol> <meaning>"`` of a parameter (a parameter without a symbol: its name in words, never the raw
+    identifier)."""
     sym = PARAMETER_SYMBOLS.get(name)
-    return f"{sym[0]} {sym[1]}" if sym else name
+    return f"{sym[0]} {sym[1]}" if sym else name.replace("_", " ")

@@ -145,11 +145,11 @@ def trim_figure(sweep: dict, nominal=None, fig=None):
     """
     plt = _pyplot()
     if fig is None:
-        fig = plt.figure(figsize=(10.5, 4.4))
+        fig = plt.figure(figsize=(10.5, 5.0))
     else:
         fig.clear()
-    ax1, ax2 = fig.subplots(1, 2, gridspec_kw={"wspace": 0.28, "left": 0.07, "right": 0.98, "bottom": 0.14,
-                                                 "top": 0.86})
+    ax1, ax2 = fig.subplots(1, 2, gridspec_kw={"wspace": 0.28, "left": 0.07, "right": 0.98, "bottom": 0.28,
+                                                 "top": 0.89})
     c = sweep["ct_sigma"]
     ax1.plot(c, np.degrees(sweep["theta0"]), color="black", linewidth=2.2,
              label=r"collective $\theta_{0.75}$")
@@ -172,7 +172,8 @@ def trim_figure(sweep: dict, nominal=None, fig=None):
     for ax in (ax1, ax2):
         ax.set_xlabel(r"blade loading $C_T/\sigma$ (-)")
         ax.grid(True, alpha=0.3)
-        ax.legend(fontsize=8, loc="upper left")
+        # below the axes: inside they hid the sec. 8 reference markers
+        ax.legend(fontsize=8, loc="upper center", bbox_to_anchor=(0.5, -0.15), ncol=2, frameon=False)
     fig.suptitle("Hover trim (blade-element momentum theory, uniform inflow, centre-spring flap)", fontsize=11)
     return fig
 
