@@ -280,3 +280,22 @@ def test_rpcsym_native_0_turns_the_compiled_kernel_off():
                          capture_output=True, text=True, timeout=600).stdout
     models = json.loads(out)["models"]
     assert models and all(m["kernel"] == "python" and "RPCSYM_NATIVE" in m["kernel_reason"] for m in models)
+
+
+# --- help: the ceilings once, and per command only those that apply ----------------------------------------------
+def test_ceilings_block_once_and_only_what_applies(capsys):
+    from rpcsym.cli.main import COMMAND_CEILINGS, build_parser
+    from rpcsym.core.limits import ROOTS_MAX, SAMPLES_MAX
+
+    parser = build_parser()
+    top = " ".join(parser.format_help().split())
+    assert top.count("Ceilings") == 1 and f"{ROOTS_MAX} roots" in top and f"{SAMPLES_MAX} Monte-" in top
+    sub = next(a for a in parser._actions if a.dest == "command")
+    for name, p in sub.choices.items():
+        text = " ".join(p.format_help().split())
+        if name not in COMMAND_CEILINGS:
+            assert "Ceilings" not in text, name
+            continue
+        assert text.count("Ceilings") == 1
+        assert (f"{ROOTS_MAX} roots" in text) == ("roots" in COMMAND_CEILINGS[name])
+        assert (f"{SAMPLES_MAX} Monte-" in text) == ("samples" in COMMAND_CEILINGS[name])

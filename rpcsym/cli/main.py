@@ -53,15 +53,42 @@ def _quiet_broken_pipe() -> int:
     return EXIT_BROKEN_PIPE
 
 
-def build_parser() -> argparse.ArgumentParser:
+#: The ceilings (rpcsym.core.limits) that apply to each command's options; ``rpcsym --help`` lists all of them once.
+COMMAND_CEILINGS = {
+    "margin": ("delays", "frequencies"), "map": ("delays", "frequencies", "branches"), "bode": ("frequencies",),
+    "nyquist": ("gains", "delays", "frequencies"), "roots": ("gains", "delays", "roots"),
+    "simulate": ("gains", "delays", "steps"), "gradient": ("delays", "frequencies"), "study": ("frequencies",),
+    "montecarlo": ("samples",),
+}
+
+
+def ceilings_text(keys=None) -> str:
+    """The ceilings of :mod:`rpcsym.core.limits` in one paragraph: all of them (``keys=None``) or those named."""
+    from rpcsym.core import limits as L
     from rpcsym.core.limits import help_text
 
+    if keys is None:
+        return help_text()
+    parts = {"delays": f"delays 0-{L.DELAY_MAX_S:g} s (at most {L.DELAY_POINTS_MAX})",
+             "gains": f"gains 0-{L.GAIN_MAX:g}",
+             "frequencies": f"frequencies {L.F_MIN_HZ:g}-{L.F_MAX_HZ:g} Hz with at most {L.FREQ_POINTS_MAX} points",
+             "roots": f"{L.ROOTS_MAX} roots, Chebyshev order {L.ORDER_MAX}",
+             "branches": f"{L.BRANCH_POINTS_MAX} drawn map-branch points (about tau_max x f_max x n)",
+             "steps": f"{L.SIMULATION_STEPS_MAX} simulation steps over at most {L.T_END_MAX_S:g} s",
+             "samples": f"{L.SAMPLES_MAX} Monte-Carlo samples in chunks of at most {L.CHUNK_SIZE_MAX}"}
+    return ("Ceilings (refused with one line, exit 2, before any work): " + ", ".join(parts[k] for k in keys)
+            + " (all of them: rpcsym --help).")
+
+
+def build_parser() -> argparse.ArgumentParser:
     parser = _Parser(prog="rpcsym", description="Rotorcraft-pilot coupling stability analysis (BO105 roll/lateral PAO).",
-                     epilog=help_text())
+                     epilog=ceilings_text())
     parser.add_argument("--version", action="version", version=f"rpcsym {_version()}")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=_Parser)
     for mod in _commands():
-        p = sub.add_parser(mod.NAME, help=mod.HELP, description=mod.HELP, epilog=help_text())
+        keys = COMMAND_CEILINGS.get(mod.NAME)
+        p = sub.add_parser(mod.NAME, help=mod.HELP, description=mod.HELP,
+                           epilog=ceilings_text(keys) if keys else None)
         mod.add_arguments(p)
         p.set_defaults(_run=mod.run)
     return parser
