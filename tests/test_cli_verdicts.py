@@ -299,3 +299,13 @@ def test_ceilings_block_once_and_only_what_applies(capsys):
         assert text.count("Ceilings") == 1
         assert (f"{ROOTS_MAX} roots" in text) == ("roots" in COMMAND_CEILINGS[name])
         assert (f"{SAMPLES_MAX} Monte-" in text) == ("samples" in COMMAND_CEILINGS[name])
+
+
+def test_report_progress_bar_only_on_a_terminal(capsys):
+    """``rpcsym report ... 2>log``: no tqdm frames (carriage returns) into a file (as ``study all``)."""
+    from rpcsym.presentation import report
+
+    with report._progress(3, False) as bar:  # stderr is captured here: not a terminal
+        bar.update()
+    assert bar.disable
+    assert "\r" not in capsys.readouterr().err
