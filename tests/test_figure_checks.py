@@ -306,3 +306,20 @@ def test_roots_map_legend_off_the_data_and_in_mathtext(tmp_path, capsys, monkeyp
     assert not overlaps(ax.get_legend().get_window_extent(r), ax.get_window_extent(r))
     assert not plain_notation(fig)
     plt.close(fig)
+
+
+def test_map_figure_marks_the_lowest_point_inside_its_delays(nominal_loop):
+    from rpcsym.analysis.stability import stability_map
+
+    short = stability_map(nominal_loop, n=400, tau_max_s=0.1)  # shorter than the delay of the whole map's minimum
+    fig = figures.map_figure(short, unit="ms")
+    drawn(fig)
+    ax = fig.axes[0]
+    marks = [ln for ln in ax.get_lines() if ln.get_marker() == "o" and "lowest point" in (ln.get_label() or "")]
+    assert len(marks) == 1
+    win = short.window_min_gain()
+    x, y = marks[0].get_xdata()[0], marks[0].get_ydata()[0]
+    assert 0 <= x <= 100 + 1e-9 and x == pytest.approx(1e3 * win.delay_s) and y == pytest.approx(win.gain)
+    if short.min_gain().delay_s > 0.1:
+        assert "lies beyond" in marks[0].get_label()
+    plt.close(fig)

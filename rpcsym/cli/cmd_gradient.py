@@ -3,6 +3,7 @@ from __future__ import annotations
 
 import argparse
 import math
+import sys
 
 from rpcsym.cli.loop_options import (add_frequency_arguments, add_loop_arguments, check_frequency_args,
                                      check_gain_delay_args, loop_from_args)
@@ -68,7 +69,7 @@ def run(args: argparse.Namespace) -> int:
     lp = loop_from_args(args)
     from rpcsym.cli.loop_warnings import warn_open_loop
 
-    warn_open_loop(NAME, lp)
+    warned = warn_open_loop(NAME, lp)
     g = gradient(lp, delay=args.delay, parameters=args.names, retrim=args.retrim,
                  f_min_hz=args.f_min_hz, f_max_hz=args.f_max_hz, n=args.n)
     from rpcsym.cli.records import emit_data, gradient_record
@@ -81,6 +82,12 @@ def run(args: argparse.Namespace) -> int:
         ax = g.plot(top=args.top)
         ax.figure.tight_layout()
         save_figure(ax.figure, args.out, dpi=120)
+    if g.min_gain.get("gain") is not None and not warned:
+        from rpcsym.cli.loop_warnings import nominal_gain_warning
+
+        line = nominal_gain_warning(float(g.min_gain["gain"]), float(g.min_gain["delay_s"]))
+        if line:
+            sys.stderr.write(f"rpcsym {NAME}: {line}\n")
     doc = gradient_record(g.to_dict())
     if emit_data(args, None if kind == "figure" else kind, doc, _rows(g)):
         return 0

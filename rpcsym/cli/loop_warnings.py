@@ -40,9 +40,10 @@ def warn_open_loop(command: str, loop, file=None) -> bool:
 
 
 def warn_map(command: str, smap, file=None) -> list[str]:
-    """The lines of a :class:`rpcsym.analysis.stability.StabilityMap`: open loop unstable, and lowest point of
-    the whole map below ``G_Y = 1``. Returns the lines written."""
-    lines = [open_loop_warning(smap.open_loop_unstable)]
-    low = smap.min_gain()
-    lines.append(nominal_gain_warning(low.gain, low.delay_s))
-    return [ln for ln in lines if _emit(command, ln, file)]
+    """The line of a :class:`rpcsym.analysis.stability.StabilityMap`: open loop unstable, else lowest point of
+    the whole map below ``G_Y = 1`` (at most one line). Returns the lines written."""
+    line = open_loop_warning(smap.open_loop_unstable)  # it implies the other: one line
+    if line is None:
+        low = smap.min_gain()
+        line = nominal_gain_warning(low.gain, low.delay_s)
+    return [line] if _emit(command, line, file) else []

@@ -109,11 +109,16 @@ def map_figure(smap, unit: str = "ms", tau_max_s: float | None = None, nominal_g
     name = getattr(getattr(lp, "pilot", None), "name", "loop")
     smap.plot(ax=ax, unit=unit, tau_max_s=tmax, label=rf"{name}: boundary $G_{{crit}}(\tau_Y)$ (thin: all branches)",
               emphasise=True, envelope=True, color="black")
-    low = smap.min_gain()
-    where = "" if low.delay_s <= tmax else " (beyond the axis)"
-    ax.plot([scale * min(low.delay_s, tmax)], [low.gain], "o", color="tab:red", markeredgecolor="black", zorder=6,
-            markersize=8, label=rf"lowest point: $G_Y$ = {low.gain:.3g}, {scale * low.delay_s:.3g} {unit}, "
-                                rf"{low.freq_hz:.3g} Hz{where}")
+    low = smap.window_min_gain(tmax)  # the lowest point inside the drawn delays
+    whole = smap.min_gain()
+    where = ("" if whole.delay_s <= tmax else
+             rf" (the whole map's, $G_Y$ = {whole.gain:.3g} at {scale * whole.delay_s:.3g} {unit}, lies beyond)")
+    if np.isfinite(low.gain):
+        ax.plot([scale * low.delay_s], [low.gain], "o", color="tab:red", markeredgecolor="black", zorder=6,
+                markersize=8, label=rf"lowest point in 0-{scale * tmax:g} {unit}: $G_Y$ = {low.gain:.3g}, "
+                                    rf"{scale * low.delay_s:.3g} {unit}, {low.freq_hz:.3g} Hz{where}")
+    else:
+        low = whole
     ax.axhline(nominal_gain, color="0.3", linestyle=":", label=rf"nominal loop $G_Y$ = {nominal_gain:g}")
     crit = smap.critical_gain(np.linspace(0.0, tmax, 400)).gain
     fin = crit[np.isfinite(crit)]
