@@ -109,11 +109,16 @@ def map_figure(smap, unit: str = "ms", tau_max_s: float | None = None, nominal_g
     name = getattr(getattr(lp, "pilot", None), "name", "loop")
     smap.plot(ax=ax, unit=unit, tau_max_s=tmax, label=rf"{name}: boundary $G_{{crit}}(\tau_Y)$ (thin: all branches)",
               emphasise=True, envelope=True, color="black")
-    low = smap.min_gain()
-    where = "" if low.delay_s <= tmax else " (beyond the axis)"
-    ax.plot([scale * min(low.delay_s, tmax)], [low.gain], "o", color="tab:red", markeredgecolor="black", zorder=6,
-            markersize=8, label=rf"lowest point: $G_Y$ = {low.gain:.3g}, {scale * low.delay_s:.3g} {unit}, "
-                                rf"{low.freq_hz:.3g} Hz{where}")
+    low = smap.window_min_gain(tmax)  # the lowest point inside the drawn delays
+    whole = smap.min_gain()
+    where = ("" if whole.delay_s <= tmax else
+             rf" (the whole map's, $G_Y$ = {whole.gain:.3g} at {scale * whole.delay_s:.3g} {unit}, lies beyond)")
+    if np.isfinite(low.gain):
+        ax.plot([scale * low.delay_s], [low.gain], "o", color="tab:red", markeredgecolor="black", zorder=6,
+                markersize=8, label=rf"lowest point in 0-{scale * tmax:g} {unit}: $G_Y$ = {low.gain:.3g}, "
+                                    rf"{scale * low.delay_s:.3g} {unit}, {low.freq_hz:.3g} Hz{where}")
+    else:
+        low = whole
     ax.axhline(nominal_gain, color="0.3", linestyle=":", label=rf"nominal loop $G_Y$ = {nominal_gain:g}")
     crit = smap.critical_gain(np.linspace(0.0, tmax, 400)).gain
     fin = crit[np.isfinite(crit)]
@@ -145,11 +150,11 @@ def trim_figure(sweep: dict, nominal=None, fig=None):
     """
     plt = _pyplot()
     if fig is None:
-        fig = plt.figure(figsize=(10.5, 4.4))
+        fig = plt.figure(figsize=(10.5, 5.0))
     else:
         fig.clear()
-    ax1, ax2 = fig.subplots(1, 2, gridspec_kw={"wspace": 0.28, "left": 0.07, "right": 0.98, "bottom": 0.14,
-                                                 "top": 0.86})
+    ax1, ax2 = fig.subplots(1, 2, gridspec_kw={"wspace": 0.28, "left": 0.07, "right": 0.98, "bottom": 0.28,
+                                                 "top": 0.89})
     c = sweep["ct_sigma"]
     ax1.plot(c, np.degrees(sweep["theta0"]), color="black", linewidth=2.2,
              label=r"collective $\theta_{0.75}$")
@@ -172,7 +177,8 @@ def trim_figure(sweep: dict, nominal=None, fig=None):
     for ax in (ax1, ax2):
         ax.set_xlabel(r"blade loading $C_T/\sigma$ (-)")
         ax.grid(True, alpha=0.3)
-        ax.legend(fontsize=8, loc="upper left")
+        # below the axes: inside they hid the sec. 8 reference markers
+        ax.legend(fontsize=8, loc="upper center", bbox_to_anchor=(0.5, -0.15), ncol=2, frameon=False)
     fig.suptitle("Hover trim (blade-element momentum theory, uniform inflow, centre-spring flap)", fontsize=11)
     return fig
 
@@ -240,6 +246,9 @@ def count_map_figure(cmap, min_point=None, marks: Sequence[tuple[float, float, s
         fig.clear()
     ax = fig.add_subplot(1, 1, 1)
     cmap.plot(ax=ax, unit="s", points=[(SIMULATOR_POINT[0], SIMULATOR_POINT[1], SIMULATOR_LABEL)], nominal_gain=1.0)
+    from rpcsym.studies.plotting import draw_paper_minimum
+
+    draw_paper_minimum(ax)  # the paper's pilot-1 minimum beside ours
     if min_point is not None:
         g, t, f = (float(v) for v in min_point)
         ax.plot([t], [g], marker="o", markersize=8, color="white", markeredgecolor="black", linestyle="none",
