@@ -50,6 +50,7 @@ _EXPORTS: dict[str, str] = {
     "frequency_grid": "rpcsym.analysis.freqresp",
     "refine_frequencies": "rpcsym.analysis.freqresp",
     "gradient": "rpcsym.analysis.gradients",
+    "design": "rpcsym.analysis.design",
     "Gradient": "rpcsym.analysis.gradients",
     "critical_gains": "rpcsym.analysis.batch",
     "batch_modes": "rpcsym.analysis.batch",

@@ -65,6 +65,8 @@ DEFAULT_PILOTS: tuple[int, ...] = (1, 2, 3)
 ACTIVE_TOL: float = 1e-5
 #: Feasible when every ``ln(G / G_target)`` is at least ``-FEAS_TOL``.
 FEAS_TOL: float = 1e-7
+#: Relative residual of the stationarity condition below which a feasible stop is a converged design.
+KKT_TOL: float = 1e-6
 #: Value of an unused constraint slot (``ln(G / G_target)``, far from active) and the spare slots.
 _PAD = math.log(1e3)
 _SPARE_SLOTS = 3
@@ -800,12 +802,18 @@ def design(system=None, variables: Mapping[str, tuple[float, float]] | None = No
                             # d objective / d G_target: the constraint is ln G - ln G_target >= 0
                             "multiplier": lam / target if active else 0.0,
                             "d_gain": dict(zip(names, map(float, grads[j])))})
-    # bound multipliers from the stationarity condition grad f = sum lam grad c + mu
-    mu = f_grad(z_best) - lam_z
-    bound_mult = {}
+    # bound multipliers from the stationarity condition grad f = sum lam grad c + mu; what is left is the KKT residual
+    gf = f_grad(z_best)
+    mu = gf - lam_z
+    bound_mult, resid = {}, mu.copy()
     for i, nm in enumerate(names):
-        at_bound = z_best[i] <= z_lo[i] + 1e-12 or z_best[i] >= z_hi[i] - 1e-12
-        bound_mult[nm] = float(mu[i] / r[i]) if at_bound and feasible else 0.0
+        at_lo, at_hi = z_best[i] <= z_lo[i] + 1e-12, z_best[i] >= z_hi[i] - 1e-12
+        bound_mult[nm] = float(mu[i] / r[i]) if (at_lo or at_hi) and feasible else 0.0
+        if (at_lo and mu[i] >= 0) or (at_hi and mu[i] <= 0):
+            resid[i] = 0.0
+    kkt = float(np.linalg.norm(resid) / max(np.linalg.norm(gf), 1e-300)) if np.any(gf) else 0.0
+    if feasible and not success and kkt <= KKT_TOL and np.all(mult[:len(order)] >= -1e-9):
+        success = True  # SLSQP stopped on rounding (e.g. "positive directional derivative") at a KKT point
     before = _lowest(ev.at(x0).points, pil)
     after = _lowest(st.points, pil)
     best_margin = min((q.gain for _, q in st.points), default=math.inf)
@@ -816,8 +824,8 @@ def design(system=None, variables: Mapping[str, tuple[float, float]] | None = No
     if feasible:
         msg = (f"{obj_text} giving G_crit >= {target:g} on {win} for pilots {', '.join(map(str, pil))}: "
                f"{design_text} (lowest G_crit {best_margin:.6g})")
-        if not res.success:
-            msg += f"; the optimiser stopped early: {res.message}"
+        if not success:
+            msg += f"; the optimiser stopped early: {res.message} (KKT residual {kkt:.2g})"
     else:
         worst = min(st.points, key=lambda t: t[1].gain) if st.points else None
         where = (f", pilot {worst[0]} at {worst[1].w / _TWO_PI:.4g} Hz, {1e3 * worst[1].delay:.0f} ms"

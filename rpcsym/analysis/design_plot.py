@@ -21,7 +21,7 @@ def _envelope(smap, delays):
 def design_figure(result, fig=None):
     """Top: ``G_crit(tau_Y)`` of every pilot before (dashed grey) and after (blue) the design, the target (red
     dotted), the delay window (shaded) and the active local minima (red circles). Bottom: the variables as a
-    fraction of their bound range and the lowest ``G_crit`` of every pilot, per iteration.
+    change from nominal as a fraction of their bound range and the lowest ``G_crit`` of every pilot, per iteration.
 
     Returns
     -------
@@ -81,11 +81,11 @@ def design_figure(result, fig=None):
     ax1 = fig.add_subplot(gs[1, :half])
     for nm in result.variables:
         lo_b, hi_b = result.bounds[nm]
-        frac = (np.array([h[nm] for h in result.history]) - lo_b) / (hi_b - lo_b)
+        frac = (np.array([h[nm] for h in result.history]) - result.nominal[nm]) / (hi_b - lo_b)
         ax1.plot(it, frac, marker="o", markersize=3.5, label=parameter_label(nm))
-    ax1.set_ylim(-0.05, 1.05)
+    ax1.axhline(0.0, color="0.3", linewidth=0.8)
     ax1.set_xlabel("iteration")
-    ax1.set_ylabel("variable, fraction of its range (-)")
+    ax1.set_ylabel("change from nominal / bound range (-)")
     ax1.set_title("path of the design")
     ax1.grid(True, alpha=0.3)
     ax1.legend(loc="upper center", bbox_to_anchor=(0.5, -0.22), ncol=min(2, len(result.variables)), frameon=False,
