@@ -43,12 +43,16 @@ from typing import Any, Callable, Iterable, Mapping, Sequence
 import numpy as np
 
 from rpcsym.analysis.gradients import response_derivatives
-from rpcsym.analysis.stability import DEFAULT_DELAY_RANGE_S, StabilityMap, stability_map
-from rpcsym.core.limits import check_delay, check_frequency_range, check_real
+from rpcsym.analysis.stability import DEFAULT_DELAY_RANGE_S, StabilityMap, stability_map, system_grid_hz
+from rpcsym.core.grids import DEFAULT_F_MIN_HZ
+from rpcsym.core.limits import F_MIN_HZ, FREQ_POINTS_MAX, check_delay, check_frequency_range, check_real
+from rpcsym.core.modal import modal_form
+from rpcsym.core.rootfind import solve_brackets
 from rpcsym.model.catalog import unused_parameters
 from rpcsym.model.hover_trim import apply_trim
 from rpcsym.model.loops import Loop, loop as make_loop
-from rpcsym.model.pilot_models import PILOTS, pilot as make_pilot
+from rpcsym.core.pilot import pilot_response
+from rpcsym.model.pilot_models import G_ACCEL, PILOTS, pilot as make_pilot
 from rpcsym.model.rotorcraft import Rotorcraft
 from rpcsym.parameters.registry import SPEC_BY_NAME, TRIM_INPUTS, unknown_name_error, validate_value
 from rpcsym.parameters.values import Params
@@ -67,6 +71,8 @@ ACTIVE_TOL: float = 1e-5
 FEAS_TOL: float = 1e-7
 #: Relative residual of the stationarity condition below which a feasible stop is a converged design.
 KKT_TOL: float = 1e-6
+#: The optimiser stops when no variable moves by more than this fraction of its bound range in one iteration.
+STEP_TOL: float = 1e-9
 #: Value of an unused constraint slot (``ln(G / G_target)``, far from active) and the spare slots.
 _PAD = math.log(1e3)
 _SPARE_SLOTS = 3
@@ -125,76 +131,204 @@ class _Point:
     fixed_delay: float  # the delay of a window-end point (nan otherwise)
 
 
-def _phase_near(lp: Loop, smap: StabilityMap, i: int, x):
-    """``H`` and the unwrapped phase at ``x`` (rad/s) continued from grid point ``i``."""
-    H = lp.response(1j * np.asarray(x, dtype=float))
-    return H, smap.phase[i] + np.angle(H / smap.response[i])
+class _LoopEval:
+    """``H, L_s, L_ss`` (``L = ln H_nom``) of one loop at real frequencies, many at once: the modal form of its
+    state space (as the map's own evaluator; checked against the map's grid), else the loop's ``response`` and
+    ``derivative`` (``L_ss`` then ``None``)."""
+
+    #: Largest relative difference between the modal form and the map's grid response.
+    MODAL_TOL = 1e-9
+
+    def __init__(self, lp: Loop, smap: StabilityMap):
+        self.lp, self.modal = lp, None
+        A, B, C, D = (np.asarray(m, dtype=float) for m in lp.state_space())
+        if B.ndim == 2 and B.shape[1] == 1 and C.shape[0] == 1:
+            poles, res, d, ill = modal_form(A[None], B[None, :, 0], C[None, 0, :], D.reshape(1))
+            if not ill[0]:
+                poles, res, d = poles[0], res[0], complex(d[0])
+                pick = np.unique(np.linspace(0, smap.omega.size - 1, min(smap.omega.size, 65)).astype(int))
+                self.modal = (poles, res, d)
+                with np.errstate(all="ignore"):
+                    Hm = self(smap.omega[pick])[0]
+                    err = np.max(np.abs(Hm - smap.response[pick]) / np.abs(smap.response[pick]))
+                if not err <= self.MODAL_TOL:
+                    self.modal = None
+
+    def __call__(self, x):
+        s = 1j * np.asarray(x, dtype=float).reshape(-1)
+        if self.modal is None:
+            H = self.lp.response(s)
+            return H, self.lp.derivative(s) / H, None
+        poles, res, d = self.modal
+        t = 1.0 / (s[:, None] - poles)          # the modal sum of one case (rpcsym.core.modal.modal_response)
+        rt = res * t
+        H = rt.sum(axis=1) + d
+        rt *= t
+        d1 = -rt.sum(axis=1)
+        d2 = 2.0 * (rt * t).sum(axis=1)
+        L1 = d1 / H
+        return H, L1, d2 / H - L1 * L1
 
 
-def _log_slope(lp: Loop, w: float) -> tuple[complex, complex]:
-    s = np.array([1j * w])
-    H = lp.response(s)
-    return complex(H[0]), complex((lp.derivative(s) / H)[0])
+class _VehicleModal:
+    """The vehicle through the gearing, ``h(s)`` (m/s^2 per stick %), from one modal form shared by all pilots:
+    ``h, h'/h, (h'/h)'`` at real frequencies. ``ok`` is false when the modal form is ill-conditioned or disagrees
+    with a direct solve (then the design uses full :class:`rpcsym.Loop` objects)."""
+
+    MODAL_TOL = 1e-9
+
+    def __init__(self, vehicle: Rotorcraft, params: Params):
+        A, B, C, D = (np.asarray(m, dtype=float) for m in vehicle.state_space())
+        gear = np.array([math.radians(params.g1c), params.cxy * math.radians(params.g1s)])
+        b, d = B @ gear, float((D @ gear).reshape(-1)[0])
+        poles, res, dd, ill = modal_form(A[None], b[None], C[None, 0], np.array([d]))
+        self.poles, self.res, self.d = poles[0], res[0], complex(dd[0])
+        self.ok = not bool(ill[0])
+        if self.ok:  # three frequencies of the physical band against (sI - A)^-1
+            wt = np.array([2.0, 13.0, 40.0])
+            direct = np.array([C[0] @ np.linalg.solve(1j * x * np.eye(A.shape[0]) - A, b) + d for x in wt])
+            err = np.max(np.abs(self(wt)[0] - direct) / np.abs(direct))
+            self.ok = bool(err <= self.MODAL_TOL)
+
+    def __call__(self, x, order: int = 2):
+        s = 1j * np.asarray(x, dtype=float).reshape(-1)
+        t = 1.0 / (s[:, None] - self.poles)
+        rt = self.res * t
+        h = rt.sum(axis=1) + self.d
+        if not order:
+            return h, None, None
+        rt *= t
+        l1 = -rt.sum(axis=1) / h
+        return h, l1, 2.0 * (rt * t).sum(axis=1) / h - l1 * l1
 
 
-def _local_minima(lp: Loop, smap: StabilityMap, tau_min: float, tau_max: float) -> list[_Point]:
-    """Every local minimum of ``G_hat`` on the frequencies whose branches meet ``[tau_min, tau_max]``."""
-    from scipy.optimize import brentq
+class _FastLoop:
+    """``H_nom`` of one pilot on a shared :class:`_VehicleModal` (what :class:`rpcsym.Loop` gives, without building
+    the vehicle's evaluator once per pilot): ``response`` for :class:`StabilityMap`, ``__call__`` for the local
+    minima."""
 
-    w, G, ph = smap.omega, smap.gain, smap.phase
+    def __init__(self, vm: _VehicleModal, pl):
+        self.vm, self.pilot = vm, pl
+
+    def response(self, s):
+        s = np.asarray(s, dtype=complex)
+        h = self.vm(s.imag.reshape(-1), order=0)[0].reshape(s.shape)
+        return -pilot_response(s, self.pilot.mu_p, self.pilot.t_z, self.pilot.t_p, self.pilot.xi,
+                               self.pilot.w_n) * h / G_ACCEL
+
+    def __call__(self, x):
+        x = np.asarray(x, dtype=float).reshape(-1)
+        h, l1, l2 = self.vm(x)
+        p = self.pilot
+        hpp, p1, p2 = pilot_response(1j * x, p.mu_p, p.t_z, p.t_p, p.xi, p.w_n, order=2)
+        return -hpp * h / G_ACCEL, p1 + l1, p2 + l2
+
+
+def _converged(a, b, fx, sel):
+    return (b - a <= 1e-13 * np.abs(b)) | (fx == 0)
+
+
+def _solve(F, x, a, b, fa, fb, newton: bool) -> np.ndarray:
+    """Roots of ``F(x, sel) -> (f, f')`` (or ``f``) in the brackets ``[a, b]`` (a sign change between ``fa`` and
+    ``fb``), from the grid points ``x``: plain Newton steps while they stay inside the bracket (the grid is fine,
+    they converge in a few steps), then :func:`rpcsym.core.rootfind.solve_brackets` for what is left."""
+    x = x.copy()
+    todo = np.arange(x.size)
+    if newton:
+        for _ in range(8):
+            f, df = F(x[todo], todo)
+            with np.errstate(divide="ignore", invalid="ignore"):
+                xn = x[todo] - f / df
+            ok = (xn > a[todo]) & (xn < b[todo])
+            x[todo[ok]] = xn[ok]
+            todo = todo[~(ok & (np.abs(f / df) <= 1e-14 * np.abs(xn)))]
+            if not todo.size:
+                return x
+    if todo.size:
+        x[todo] = solve_brackets(lambda xx, sel: F(xx, todo[sel]), a[todo].copy(), b[todo].copy(), fa[todo].copy(),
+                                 fb[todo].copy(), x[todo].copy(), np.ones(todo.size, dtype=bool), _converged)
+    return x
+
+
+def _local_minima(ev, smap: StabilityMap, tau_min: float, tau_max: float) -> list[_Point]:
+    """Every local minimum of ``G_hat`` on the frequencies whose branches meet ``[tau_min, tau_max]``; ``ev(x) ->
+    (H, L_s, L_ss or None)`` at real frequencies (:class:`_LoopEval`, :class:`_FastLoop`)."""
+    w, G, ph, Hg = smap.omega, smap.gain, smap.phase, smap.response
     N = w.size
     lift = -np.floor((ph - math.pi - tau_min * w) / _TWO_PI)   # branch of the smallest delay >= tau_min
-    t_lo = (ph - math.pi + _TWO_PI * lift) / w
-    inside = t_lo <= tau_max
-    out: list[_Point] = []
+    inside = (ph - math.pi + _TWO_PI * lift) / w <= tau_max
 
-    def add(kind, x, i, fixed=math.nan):
-        H, phase = _phase_near(lp, smap, i, x)
-        H = complex(H)
-        k = -math.floor((phase - math.pi - tau_min * x) / _TWO_PI)
-        tau = (phase - math.pi + _TWO_PI * k) / x
-        if kind in ("tau_min", "tau_max"):
-            tau = fixed
-        elif tau > tau_max:
-            return
-        _, Ls = _log_slope(lp, x)
-        out.append(_Point(kind, float(x), 1.0 / abs(H), float(tau), int(k), Ls, H, fixed))
+    # interior peaks of |H_nom| (grid minima of G_hat): Im L_s = 0 (d G_hat/dw = G Im L_s; its slope Re L_ss),
+    # bracketed by the grid neighbours
+    pk = np.flatnonzero((G[1:-1] <= G[:-2]) & (G[1:-1] <= G[2:]) & (inside[1:-1] | inside[:-2] | inside[2:])) + 1 \
+        if N >= 3 else np.zeros(0, dtype=int)
+    # ends of W: a crossing of tau_max (continuous) or of tau_min (the branch of the smallest delay changes) on the
+    # branch k of the grid point inside W: phi(w) - pi + 2 pi k - d w = 0 (slope Re L_s - d)
+    en = np.flatnonzero(inside[:-1] != inside[1:])
+    j_in = np.where(inside[en], en, en + 1)
+    d = np.where(lift[en] != lift[en + 1], tau_min, tau_max)
+    k = lift[j_in]
+    fa_e = ph[en] - math.pi + _TWO_PI * k - d * w[en]
+    fb_e = ph[en + 1] - math.pi + _TWO_PI * k - d * w[en + 1]
+    ok_e = fa_e * fb_e < 0
+    en, j_in, d, k, fa_e, fb_e = en[ok_e], j_in[ok_e], d[ok_e], k[ok_e], fa_e[ok_e], fb_e[ok_e]
+    npk = pk.size
+    x = np.concatenate([w[pk], w[j_in]]).astype(float)
+    a = np.concatenate([w[pk - 1], w[en]]).astype(float)
+    b = np.concatenate([w[pk + 1], w[en + 1]]).astype(float)
+    ref = np.concatenate([pk, en])
+    fa = np.concatenate([ev(a[:npk])[1].imag if npk else np.zeros(0), fa_e])
+    fb = np.concatenate([ev(b[:npk])[1].imag if npk else np.zeros(0), fb_e])
+    is_pk = np.arange(x.size) < npk
+    solvable = np.where(is_pk, (fa < 0) & (fb > 0), True)
+    dd = np.concatenate([np.zeros(npk), d])
+    kk_e = np.concatenate([np.zeros(npk), k])
 
-    # interior peaks of |H_nom| (grid minima of G_hat), refined on Im L_s = 0 (d G_hat/dw = G Im L_s)
-    if N >= 3:
-        cand = np.flatnonzero((G[1:-1] <= G[:-2]) & (G[1:-1] <= G[2:]) & (inside[1:-1] | inside[:-2] | inside[2:])) + 1
-        for i in cand:
-            a, b = float(w[i - 1]), float(w[i + 1])
-            fa, fb = _log_slope(lp, a)[1].imag, _log_slope(lp, b)[1].imag
-            x = float(w[i])
-            if fa < 0 < fb:
-                x = brentq(lambda v: _log_slope(lp, v)[1].imag, a, b, xtol=1e-14 * b, rtol=1e-15)
-            add("peak", x, i)
-    # ends of W: a crossing of tau_max (continuous) or of tau_min (the branch of the smallest delay changes)
-    for i in np.flatnonzero(inside[:-1] != inside[1:]):
-        j = i if inside[i] else i + 1          # the grid point inside W
-        d = tau_min if lift[i] != lift[i + 1] else tau_max
-        kind = "tau_min" if d == tau_min else "tau_max"
-        k = lift[j]
+    def F(xx, sel):
+        H, L1, L2 = ev(xx)
+        f_end = ph[ref[sel]] + np.angle(H / Hg[ref[sel]]) - math.pi + _TWO_PI * kk_e[sel] - dd[sel] * xx
+        f = np.where(is_pk[sel], L1.imag, f_end)
+        if L2 is None:
+            return f
+        return f, np.where(is_pk[sel], L2.real, L1.real - dd[sel])
 
-        def F(v, k=k, d=d):
-            return float(_phase_near(lp, smap, i, v)[1]) - math.pi + _TWO_PI * k - d * v
-
-        a, b = float(w[i]), float(w[i + 1])
-        fa, fb = F(a), F(b)
-        if not fa * fb < 0:
-            continue
-        x = brentq(F, a, b, xtol=1e-14 * b, rtol=1e-15)
-        _, Ls = _log_slope(lp, x)
-        into = -1.0 if j == i else 1.0        # direction of W in frequency
-        if Ls.imag * into > 0:                # G_hat rises into W: a local minimum
-            add(kind, x, i, d)
-    # ends of the frequency range
+    sv = np.flatnonzero(solvable)
+    if sv.size:
+        x[sv] = _solve(lambda xx, sel: F(xx, sv[sel]), x[sv], a[sv], b[sv], fa[sv], fb[sv], getattr(ev, "modal", True) is not None)
+    # an end is a local minimum where G_hat rises into W; the ends of the frequency range likewise
+    kinds = ["peak"] * npk + ["tau_min" if dv == tau_min else "tau_max" for dv in d]
+    fixed = [math.nan] * npk + list(map(float, d))
+    if x.size:
+        L1 = ev(x)[1]
+        into = np.where(j_in == en, -1.0, 1.0)   # direction of W in frequency
+        keep = np.concatenate([np.ones(npk, dtype=bool), L1[npk:].imag * into > 0])
+    else:
+        keep = np.zeros(0, dtype=bool)
+    xs, refs = list(x[keep]), list(ref[keep])
+    kinds = [kd for kd, kp in zip(kinds, keep) if kp]
+    fixed = [fx for fx, kp in zip(fixed, keep) if kp]
     if N >= 2:
-        if inside[0] and G[1] > G[0]:
-            add("edge", float(w[0]), 0)
-        if inside[-1] and G[-2] > G[-1]:
-            add("edge", float(w[-1]), N - 1)
+        for i, nb in ((0, 1), (N - 1, N - 2)):
+            if inside[i] and G[nb] > G[i]:
+                kinds.append("edge")
+                xs.append(float(w[i]))
+                refs.append(i)
+                fixed.append(math.nan)
+    if not xs:
+        return []
+    x = np.array(xs, dtype=float)
+    ref = np.array(refs)
+    H, L1, _ = ev(x)
+    phase = ph[ref] + np.angle(H / Hg[ref])
+    kk = -np.floor((phase - math.pi - tau_min * x) / _TWO_PI)
+    tau = (phase - math.pi + _TWO_PI * kk) / x
+    out = []
+    for m, kind in enumerate(kinds):
+        t = fixed[m] if kind in ("tau_min", "tau_max") else float(tau[m])
+        if kind in ("peak", "edge") and t > tau_max:
+            continue   # the peak left the window: the window end next to it takes over
+        out.append(_Point(kind, float(x[m]), float(1.0 / abs(H[m])), t, int(kk[m]), complex(L1[m]), complex(H[m]),
+                          fixed[m]))
     return out
 
 
@@ -400,15 +534,40 @@ class _Evaluator:
             self.cache[key] = st
         return st
 
+    def _fix_grid(self, loops) -> None:
+        """The frequency grid of every map of the run, chosen once from the first design's loops: the map's own
+        choice (a decade below the slowest pole or zero, :func:`rpcsym.analysis.stability.system_grid_hz`) and half
+        an octave more, at the same density. One grid for all designs: the local minima do not jump with the grid,
+        and the poles and zeros are not recomputed per design."""
+        g = self.grid
+        if g["f_min_hz"] is not None:
+            return
+        lo = min(system_grid_hz(lp, None, g["f_max_hz"], g["n"])[0] for lp in loops)
+        per_decade = (g["n"] - 1) / math.log10(g["f_max_hz"] / DEFAULT_F_MIN_HZ)
+        f_lo = min(lo, DEFAULT_F_MIN_HZ) / 2 ** 0.5
+        n = int(math.ceil(per_decade * math.log10(g["f_max_hz"] / f_lo))) + 1
+        self.grid = dict(f_min_hz=max(f_lo, F_MIN_HZ), f_max_hz=g["f_max_hz"], n=min(n, FREQ_POINTS_MAX))
+
     def state(self, params: Params, vehicle: Rotorcraft) -> _State:
         loops, maps, points = {}, {}, []
+        vm = _VehicleModal(vehicle, params)
         for pid, pl in self.pilots.items():
-            lp = make_loop(vehicle, pl, cxy=params.cxy)
+            loops[pid] = _FastLoop(vm, pl) if vm.ok else make_loop(vehicle, pl, cxy=params.cxy)
+        self._fix_grid([make_loop(vehicle, pl, cxy=params.cxy) for pl in self.pilots.values()]
+                       if self.grid["f_min_hz"] is None else ())
+        for pid, lp in loops.items():
             smap = stability_map(lp, tau_max_s=max(self.tau_max, 1e-3), **self.grid)
             self.maps_built += 1
-            loops[pid], maps[pid] = lp, smap
-            points += [(pid, q) for q in _local_minima(lp, smap, self.tau_min, self.tau_max)]
+            maps[pid] = smap
+            ev = lp if isinstance(lp, _FastLoop) else _LoopEval(lp, smap)
+            points += [(pid, q) for q in _local_minima(ev, smap, self.tau_min, self.tau_max)]
         return _State(params, vehicle, loops, maps, points)
+
+    def full_maps(self, st: _State) -> dict:
+        """Maps of full :class:`rpcsym.Loop` objects at a design (for figures: they also give critical gains)."""
+        return {pid: stability_map(make_loop(st.vehicle, pl, cxy=st.params.cxy),
+                                   tau_max_s=max(self.tau_max, 1e-3), **self.grid)
+                for pid, pl in self.pilots.items()}
 
     def gradients(self, st: _State) -> np.ndarray:
         """``dG/dx`` (n_points, n_vars) of every local minimum."""
@@ -417,7 +576,8 @@ class _Evaluator:
             if not st.points or not P:
                 st.grad = np.zeros((len(st.points), P))
                 return st.grad
-            lp = next(iter(st.loops.values()))
+            pl = next(iter(self.pilots.values()))
+            lp = make_loop(st.vehicle, pl, cxy=st.params.cxy)
             s = np.array([1j * q.w for _, q in st.points])
             dH = response_derivatives(lp, s, self.names)
             H = lp.response(s)
@@ -499,8 +659,23 @@ class DesignResult:
     history: list
     iterations: int
     evaluations: int
-    maps_before: dict = field(default_factory=dict, repr=False)
-    maps_after: dict = field(default_factory=dict, repr=False)
+    map_builder: Any = field(default=None, repr=False)
+    _maps: dict = field(default_factory=dict, repr=False)
+
+    def _map_set(self, which: str) -> dict:
+        if which not in self._maps:
+            self._maps[which] = self.map_builder(which) if self.map_builder is not None else {}
+        return self._maps[which]
+
+    @property
+    def maps_before(self) -> dict:
+        """``{pilot: StabilityMap}`` of the nominal design (built on first use)."""
+        return self._map_set("before")
+
+    @property
+    def maps_after(self) -> dict:
+        """``{pilot: StabilityMap}`` of the design found."""
+        return self._map_set("after")
 
     @property
     def active(self) -> list[dict]:
@@ -585,6 +760,27 @@ def _lowest(points, pilots) -> dict:
         q = min(mine, key=lambda q: q.gain)
         out[p] = {"gain": q.gain, "delay_s": q.delay, "freq_hz": q.w / _TWO_PI, "kind": q.kind}
     return out
+
+
+def _kkt(gf: np.ndarray, J: np.ndarray, at_lo: np.ndarray, at_hi: np.ndarray):
+    """Multipliers of the stationarity condition ``grad f = J^T lam + mu_lo - mu_hi`` (all >= 0; ``J`` the gradients
+    of the active constraints, rows) by non-negative least squares, and its relative residual."""
+    from scipy.optimize import nnls
+
+    P = gf.size
+    cols = [J.T] if J.size else [np.zeros((P, 0))]
+    eye = np.eye(P)
+    cols += [eye[:, at_lo], -eye[:, at_hi]]
+    A = np.hstack(cols)
+    if A.shape[1] == 0:
+        return np.zeros(0), np.zeros(P), float(np.linalg.norm(gf) > 0)
+    y, res = nnls(A, gf)
+    m = J.shape[0] if J.size else 0
+    mu = np.zeros(P)
+    mu[at_lo] = y[m:m + int(at_lo.sum())]
+    mu[at_hi] = -y[m + int(at_lo.sum()):]
+    scale = np.linalg.norm(gf)
+    return y[:m], mu, (float(res / scale) if scale > 0 else 0.0)
 
 
 def _progress_writer(progress) -> Callable[[str], None] | None:
@@ -725,6 +921,15 @@ def design(system=None, variables: Mapping[str, tuple[float, float]] | None = No
 
     history: list[dict] = []
 
+    def kkt_at(z):
+        """``(lam per active slot, mu, residual, active slots)`` at ``z``."""
+        z = np.asarray(z, dtype=float)
+        c = cons(z)
+        act = np.flatnonzero(np.abs(c) <= ACTIVE_TOL)
+        J = cons_jac(z)[act] if act.size else np.zeros((0, z.size))
+        lam, mu, res_ = _kkt(f_grad(z), J, z <= z_lo + 1e-12, z >= z_hi - 1e-12)
+        return lam, mu, res_, act
+
     def record(z):
         st = ev.at(x_of(z))
         low = _lowest(st.points, pil)
@@ -734,19 +939,26 @@ def design(system=None, variables: Mapping[str, tuple[float, float]] | None = No
         row.update({nm: float(v) for nm, v in zip(names, x)})
         row.update({f"min_gain_pilot{p}": low[p]["gain"] for p in pil})
         history.append(row)
+        converged = (len(history) > 1 and viol <= FEAS_TOL
+                     and max(abs(row[nm] - history[-2][nm]) / ri for nm, ri in zip(names, r)) <= STEP_TOL
+                     and kkt_at(z)[2] <= KKT_TOL)
         if say:
             say(f"design: iteration {row['iteration']:3d}  objective {row['objective']:.6g}  "
                 + "  ".join(f"{nm}={v:.6g}" for nm, v in zip(names, x)) + "  G_min "
                 + " ".join(f"p{p} {low[p]['gain']:.5g}" for p in pil))
+        if converged and stop[0]:
+            raise StopIteration  # the design no longer moves: SLSQP would only polish rounding noise
+
+    stop = [False]
 
     z_start = (xs - x0) / r
     record(z_start)
+    stop[0] = True
     bounds = list(zip(z_lo, z_hi))
-    opts = {"maxiter": max_iter, "ftol": 1e-12}
+    opts = {"maxiter": max_iter, "ftol": 1e-10}
     res = minimize(f, z_start, jac=f_grad, method="SLSQP", bounds=bounds,
                    constraints=[{"type": "ineq", "fun": cons, "jac": cons_jac}], options=opts, callback=record)
     z_best = np.clip(np.asarray(res.x, dtype=float), z_lo, z_hi)
-    mult = np.asarray(getattr(res, "multipliers", np.zeros(n_slots)), dtype=float)
     feasible = bool(cons(z_best).min() >= -FEAS_TOL)
     success = bool(res.success) and feasible
     if not feasible:
@@ -775,45 +987,32 @@ def design(system=None, variables: Mapping[str, tuple[float, float]] | None = No
             res = minimize(f, z_best, jac=f_grad, method="SLSQP", bounds=bounds,
                            constraints=[{"type": "ineq", "fun": cons, "jac": cons_jac}], options=opts, callback=record)
             z_best = np.clip(np.asarray(res.x, dtype=float), z_lo, z_hi)
-            mult = np.asarray(getattr(res, "multipliers", np.zeros(n_slots)), dtype=float)
             feasible = bool(cons(z_best).min() >= -FEAS_TOL)
             success = bool(res.success) and feasible
-        else:
-            mult = np.zeros(n_slots)
+    stop[0] = False
     if not history or np.any(np.array([history[-1][nm] for nm in names]) != x_of(z_best)):
         record(z_best)
 
     # --- the answer at the design ---------------------------------------------------------------
     st, order = sorted_points(z_best)
     grads = ev.gradients(st)
-    slot_of = {j: s for s, j in enumerate(order)}
+    lam, mu, kkt, act_slots = kkt_at(z_best) if feasible else (np.zeros(0), np.zeros(len(names)), math.nan, [])
+    lam_of = {order[sl]: float(lv) for sl, lv in zip(act_slots, lam) if sl < len(order)}
     x_best = x_of(z_best)
+    x_best = np.where(np.abs(x_best - lo) <= 1e-12 * r, lo, np.where(np.abs(hi - x_best) <= 1e-12 * r, hi, x_best))
     constraints = []
-    lam_z = np.zeros(len(names))
     for j, (pid, q) in sorted(enumerate(st.points), key=lambda t: t[1][1].gain):
         margin = math.log(q.gain / target)
-        s = slot_of.get(j)
-        lam = float(mult[s]) if s is not None and s < mult.size and feasible else 0.0
-        active = feasible and abs(margin) <= ACTIVE_TOL
-        if s is not None and feasible:
-            lam_z += lam * grads[j] * r / q.gain
+        active = feasible and j in lam_of
         constraints.append({"pilot": pid, "kind": q.kind, "gain": q.gain, "margin": margin, "delay_s": q.delay,
                             "freq_hz": q.w / _TWO_PI, "branch": q.branch, "active": bool(active),
                             # d objective / d G_target: the constraint is ln G - ln G_target >= 0
-                            "multiplier": lam / target if active else 0.0,
+                            "multiplier": lam_of.get(j, 0.0) / target if active else 0.0,
                             "d_gain": dict(zip(names, map(float, grads[j])))})
-    # bound multipliers from the stationarity condition grad f = sum lam grad c + mu; what is left is the KKT residual
-    gf = f_grad(z_best)
-    mu = gf - lam_z
-    bound_mult, resid = {}, mu.copy()
-    for i, nm in enumerate(names):
-        at_lo, at_hi = z_best[i] <= z_lo[i] + 1e-12, z_best[i] >= z_hi[i] - 1e-12
-        bound_mult[nm] = float(mu[i] / r[i]) if (at_lo or at_hi) and feasible else 0.0
-        if (at_lo and mu[i] >= 0) or (at_hi and mu[i] <= 0):
-            resid[i] = 0.0
-    kkt = float(np.linalg.norm(resid) / max(np.linalg.norm(gf), 1e-300)) if np.any(gf) else 0.0
-    if feasible and not success and kkt <= KKT_TOL and np.all(mult[:len(order)] >= -1e-9):
-        success = True  # SLSQP stopped on rounding (e.g. "positive directional derivative") at a KKT point
+    # the price of each bound: d objective / d bound, per unit of the variable
+    bound_mult = {nm: (float(mu[i] / r[i]) if feasible else 0.0) for i, nm in enumerate(names)}
+    if feasible and not success and kkt <= KKT_TOL:
+        success = True  # SLSQP stopped (no more progress, or on rounding) at a KKT point
     before = _lowest(ev.at(x0).points, pil)
     after = _lowest(st.points, pil)
     best_margin = min((q.gain for _, q in st.points), default=math.inf)
@@ -832,7 +1031,7 @@ def design(system=None, variables: Mapping[str, tuple[float, float]] | None = No
                  if worst else "")
         msg = (f"the target G_crit >= {target:g} on {win} cannot be met within the bounds: the best margin "
                f"reachable is G = {best_margin:.6g}{where}, at {design_text}")
-    maps_before = ev.at(x0).maps
+    st0 = ev.at(x0)
     return DesignResult(
         variables=names, bounds={nm: (float(a), float(b)) for nm, a, b in zip(names, lo, hi)},
         units={nm: SPEC_BY_NAME[nm].unit for nm in names}, nominal=dict(zip(names, map(float, x0))),
@@ -841,4 +1040,5 @@ def design(system=None, variables: Mapping[str, tuple[float, float]] | None = No
         delay_range_s=(tau_min, tau_max), feasible=feasible, best_margin=float(best_margin), success=success,
         message=msg, margins_before=before, margins_after=after, constraints=constraints,
         bound_multipliers=bound_mult, history=history, iterations=int(getattr(res, "nit", 0)),
-        evaluations=ev.maps_built // len(pil), maps_before=maps_before, maps_after=st.maps)
+        evaluations=ev.maps_built // len(pil),
+        map_builder=lambda which: ev.full_maps(st0 if which == "before" else st))
