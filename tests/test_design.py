@@ -313,3 +313,42 @@ def test_cli_bad_specs(capsys, argv, words):
     rc = main(["design", "--quiet", *argv])
     err = capsys.readouterr().err
     assert rc == 2 and len(err.strip().splitlines()) == 1 and words in err, err
+
+
+# ----------------------------------------------------------------------------------------------
+# the report section and the JSON key scheme
+
+
+def test_report_section(tmp_path, nominal, target, lag_design):
+    from rpcsym.presentation.design_section import design_section
+
+    lines = design_section(tmp_path, nominal, target=target, dpi=60)
+    text = "\n".join(lines)
+    assert lines[0] == "## Design for margin"
+    for stem in ("design_lag_damping", "design_k_pzeta", "design_combination"):
+        assert (tmp_path / f"{stem}.json").is_file() and f"({stem}.json)" in text
+    assert (tmp_path / "design_combination.png").stat().st_size > 0
+    assert (tmp_path / "design_combination.csv").is_file()
+    lag = json.loads((tmp_path / "design_lag_damping.json").read_text())
+    assert lag["design"]["lag_damping"] == pytest.approx(lag_design.design["lag_damping"], rel=1e-9)
+    combo = json.loads((tmp_path / "design_combination.json").read_text())
+    assert combo["objective_value"] <= lag["objective_value"] + 1e-12   # the combination costs no more
+
+
+def test_json_keys_carry_their_units(lag_design):
+    import re
+
+    time_key, freq_key = re.compile(r"(delay|t_end|step|tau|time|elapsed)"), re.compile(r"freq")
+
+    def keys(obj):
+        if isinstance(obj, dict):
+            for k, v in obj.items():
+                yield k
+                yield from keys(v)
+        elif isinstance(obj, list):
+            for v in obj:
+                yield from keys(v)
+
+    bad = [k for k in keys(lag_design.to_dict())
+           if (time_key.search(k) and not k.endswith("_s")) or (freq_key.search(k) and not k.endswith("_hz"))]
+    assert not bad
