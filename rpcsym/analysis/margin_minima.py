@@ -26,6 +26,7 @@ from typing import Iterable, Sequence
 
 import numpy as np
 
+from rpcsym.analysis.freqresp import frequency_grid, refine_frequencies
 from rpcsym.analysis.gradients import response_derivatives
 from rpcsym.analysis.stability import DEFAULT_DELAY_RANGE_S, StabilityMap, stability_map, system_grid_hz
 from rpcsym.core.grids import DEFAULT_F_MIN_HZ
@@ -40,7 +41,7 @@ from rpcsym.model.rotorcraft import Rotorcraft
 from rpcsym.parameters.registry import TRIM_INPUTS
 from rpcsym.parameters.values import Params
 
-__all__ = ["MarginPoint", "MinimumPoint", "DesignState", "DesignEvaluator", "margin_points", "local_minima",
+__all__ = ["MarginPoint", "MinimumPoint", "GridResponse", "DesignState", "DesignEvaluator", "margin_points", "local_minima",
            "check_pilots", "check_window", "DEFAULT_PILOTS"]
 
 _TWO_PI = 2.0 * math.pi
@@ -217,7 +218,7 @@ def _solve(F, x, a, b, fa, fb, newton: bool) -> np.ndarray:
     return x
 
 
-def local_minima(ev, smap: StabilityMap, tau_min: float, tau_max: float) -> list[MinimumPoint]:
+def local_minima(ev, smap, tau_min: float, tau_max: float) -> list[MinimumPoint]:
     """Every local minimum of ``G_hat`` on the frequencies whose branches meet ``[tau_min, tau_max]``; ``ev(x) ->
     (H, L_s, L_ss or None)`` at real frequencies (:class:`_LoopEval`, :class:`_FastLoop`)."""
     w, G, ph, Hg = smap.omega, smap.gain, smap.phase, smap.response
@@ -379,6 +380,31 @@ def check_window(delay_range) -> tuple[float, float]:
         raise ValueError(f"delay_range: tau_max = {hi:g} s must be above tau_min = {lo:g} s")
     return lo, hi
 
+@dataclass(frozen=True, eq=False)
+class GridResponse:
+    """``H_nom`` of one pilot on a refined grid: what :func:`local_minima` reads of a :class:`StabilityMap`
+    (``omega`` rad/s, ``response``, ``gain = 1/|H|``, unwrapped ``phase``)."""
+
+    omega: np.ndarray
+    response: np.ndarray
+    gain: np.ndarray
+    phase: np.ndarray
+
+
+def _pilot_grid(lp: "_FastLoop", w: np.ndarray, h: np.ndarray) -> GridResponse | None:
+    """The pilot's ``H_nom`` on the vehicle's refined grid (refined further where the pilot needs it)."""
+    p = lp.pilot
+    H = -pilot_response(1j * w, p.mu_p, p.t_z, p.t_p, p.xi, p.w_n) * h / G_ACCEL
+    w, H = refine_frequencies(lp.response, w, H, StabilityMap.MAX_STEP, StabilityMap.MAX_ROUNDS)
+    if not (np.all(np.isfinite(H)) and np.all(H != 0)):
+        return None
+    step = np.angle(H[1:] / H[:-1])
+    if np.abs(step).max(initial=0.0) > 0.5 * math.pi:
+        return None
+    phase = np.angle(H[0]) + np.concatenate(([0.0], np.cumsum(step)))
+    return GridResponse(w, H, 1.0 / np.abs(H), phase)
+
+
 # ----------------------------------------------------------------------------------------------
 # evaluation of a design
 
@@ -388,7 +414,7 @@ class DesignState:
     params: Params
     vehicle: Rotorcraft
     loops: dict                 # pilot -> Loop
-    maps: dict                  # pilot -> StabilityMap
+    maps: dict                  # pilot -> GridResponse (or StabilityMap)
     points: list                # [(pilot, MinimumPoint)]
     grad: np.ndarray | None = None
 
@@ -404,6 +430,7 @@ class DesignEvaluator:
         self.grid = dict(f_min_hz=f_min_hz, f_max_hz=f_max_hz, n=n)
         self.cache: dict[bytes, DesignState] = {}
         self.maps_built = 0
+        self._omega = None
 
     def params_at(self, x: np.ndarray) -> Params:
         p = self.base.replace(**{nm: float(v) for nm, v in zip(self.names, x)})
@@ -436,18 +463,34 @@ class DesignEvaluator:
 
     def state(self, params: Params, vehicle: Rotorcraft) -> DesignState:
         loops, maps, points = {}, {}, []
-        vm = _VehicleModal(vehicle, params)
-        for pid, pl in self.pilots.items():
-            loops[pid] = _FastLoop(vm, pl) if vm.ok else make_loop(vehicle, pl, cxy=params.cxy)
         self._fix_grid([make_loop(vehicle, pl, cxy=params.cxy) for pl in self.pilots.values()]
                        if self.grid["f_min_hz"] is None else ())
-        for pid, lp in loops.items():
-            smap = stability_map(lp, tau_max_s=max(self.tau_max, 1e-3), **self.grid)
+        vm = _VehicleModal(vehicle, params)
+        shared = self._shared_grid(vm) if vm.ok else None
+        for pid, pl in self.pilots.items():
             self.maps_built += 1
-            maps[pid] = smap
-            ev = lp if isinstance(lp, _FastLoop) else _LoopEval(lp, smap)
-            points += [(pid, q) for q in local_minima(ev, smap, self.tau_min, self.tau_max)]
+            grid = None
+            if shared is not None:
+                lp = _FastLoop(vm, pl)
+                grid = _pilot_grid(lp, *shared)
+            if grid is None:   # the modal form is ill-conditioned (or the response not finite): full loop and map
+                lp = make_loop(vehicle, pl, cxy=params.cxy)
+                grid = stability_map(lp, tau_max_s=max(self.tau_max, 1e-3), **self.grid)
+                ev = _LoopEval(lp, grid)
+            else:
+                ev = lp
+            loops[pid], maps[pid] = lp, grid
+            points += [(pid, q) for q in local_minima(ev, grid, self.tau_min, self.tau_max)]
         return DesignState(params, vehicle, loops, maps, points)
+
+    def _shared_grid(self, vm: "_VehicleModal"):
+        """The run's log grid refined where the vehicle's ``h`` changes fast (as :class:`StabilityMap` refines),
+        and ``h`` on it: shared by the pilots."""
+        if self._omega is None:
+            self._omega = _TWO_PI * frequency_grid(self.grid["f_min_hz"], self.grid["f_max_hz"], self.grid["n"])
+        w, h = refine_frequencies(lambda s: vm(np.imag(s), order=0)[0], self._omega, None, StabilityMap.MAX_STEP,
+                                  StabilityMap.MAX_ROUNDS)
+        return (w, h) if np.all(np.isfinite(h)) and np.all(h != 0) else None
 
     def full_maps(self, st: DesignState) -> dict:
         """Maps of full :class:`rpcsym.Loop` objects at a design (for figures: they also give critical gains)."""
