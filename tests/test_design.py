@@ -352,3 +352,34 @@ def test_json_keys_carry_their_units(lag_design):
     bad = [k for k in keys(lag_design.to_dict())
            if (time_key.search(k) and not k.endswith("_s")) or (freq_key.search(k) and not k.endswith("_hz"))]
     assert not bad
+
+
+# ----------------------------------------------------------------------------------------------
+# the full-loop path and a model with more coordinates
+
+
+def test_full_loop_path_equals_the_shared_modal_path(monkeypatch, nominal, target, lag_design):
+    """With the shared modal form refused, every design evaluation builds full loops and stability maps: the same
+    design."""
+    from rpcsym.analysis import margin_minima
+
+    monkeypatch.setattr(margin_minima._VehicleModal, "MODAL_TOL", -1.0)
+    r = design(nominal, {"lag_damping": (0.0, 0.05)}, target=target)
+    assert r.design["lag_damping"] == pytest.approx(lag_design.design["lag_damping"], rel=1e-8)
+    for p in PILOTS:
+        assert r.margins_after[p]["gain"] == pytest.approx(lag_design.margins_after[p]["gain"], rel=1e-9)
+
+
+def test_eight_coordinate_model(monkeypatch):
+    import fake_models
+
+    fake_models.install(monkeypatch)
+    params = rpcsym.bo105()
+    pts = margin_points(params, (1, 3), model=fake_models.NAME, parameters=["lag_damping"])
+    for p in (1, 3):
+        assert min(q.gain for q in pts if q.pilot == p) == pytest.approx(
+            lowest_gcrit(params, (p,), model=fake_models.NAME), rel=1e-7)
+    t = 1.1 * min(q.gain for q in pts)
+    r = design(params, {"lag_damping": (0.0, 0.05)}, target=t, pilots=(1, 3), model=fake_models.NAME)
+    assert r.feasible and r.best_margin == pytest.approx(t, rel=1e-6)
+    assert lowest_gcrit(params.replace(**r.design), (1, 3), model=fake_models.NAME) == pytest.approx(t, rel=1e-6)
