@@ -54,7 +54,7 @@ DEFAULT_PILOTS: tuple[int, ...] = (1, 2, 3)
 
 @dataclass(frozen=True)
 class MarginPoint:
-    """One local minimum of ``G_crit(tau)`` on the delay window (a smooth constraint of :func:`design`).
+    """One local minimum of ``G_crit(tau)`` on the delay window (a smooth constraint of :func:`rpcsym.design`).
 
     Attributes
     ----------
@@ -89,6 +89,9 @@ class MarginPoint:
 
 @dataclass(frozen=True, eq=False)
 class MinimumPoint:
+    """A local minimum as found (internal units): ``w`` (rad/s), ``delay`` (s), ``L_s = d ln H/ds`` and ``H`` at
+    ``j w``, ``fixed_delay`` the window end of a ``tau_min``/``tau_max`` point (``nan`` otherwise)."""
+
     kind: str
     w: float        # rad/s
     gain: float
@@ -323,7 +326,8 @@ def margin_points(system=None, pilots: int | Sequence[int] = DEFAULT_PILOTS, del
     delay_range : float or (float, float)
         ``tau_max`` (window ``[0, tau_max]``) or ``(tau_min, tau_max)`` in s.
     parameters : iterable of str, optional
-        Names to differentiate (``d_gain``); none by default.
+        Names to differentiate (``d_gain``); none by default. Trim inputs (``ct_sigma`` ...) act through the hover
+        trim (the parameter set should be trimmed), the others with the trim frozen, as in :func:`rpcsym.gradient`.
     model, f_min_hz, f_max_hz, n
         The model (for a parameter set) and the frequency grid of the maps (:func:`rpcsym.stability_map`).
 
@@ -348,8 +352,8 @@ def margin_points(system=None, pilots: int | Sequence[int] = DEFAULT_PILOTS, del
     return out
 
 
-
 def check_pilots(pilots) -> tuple[int, ...]:
+    """Pilot numbers of Table 1 (an int or a sequence, no repeats); ``ValueError`` naming the field otherwise."""
     if isinstance(pilots, (int, np.integer)) and not isinstance(pilots, bool):
         pilots = (int(pilots),)
     try:
@@ -368,6 +372,7 @@ def check_pilots(pilots) -> tuple[int, ...]:
 
 
 def check_window(delay_range) -> tuple[float, float]:
+    """``(tau_min, tau_max)`` (s) from ``tau_max`` or a pair, inside the size policy, ``tau_max > tau_min``."""
     if isinstance(delay_range, (int, float, np.floating, np.integer)) and not isinstance(delay_range, bool):
         lo, hi = 0.0, delay_range
     else:
@@ -379,6 +384,7 @@ def check_window(delay_range) -> tuple[float, float]:
     if not hi > lo:
         raise ValueError(f"delay_range: tau_max = {hi:g} s must be above tau_min = {lo:g} s")
     return lo, hi
+
 
 @dataclass(frozen=True, eq=False)
 class GridResponse:
@@ -411,6 +417,9 @@ def _pilot_grid(lp: "_FastLoop", w: np.ndarray, h: np.ndarray) -> GridResponse |
 
 @dataclass(eq=False)
 class DesignState:
+    """One evaluated design: its parameters, vehicle, per-pilot loops and grids, local minima (and their ``dG/dx``
+    once asked for)."""
+
     params: Params
     vehicle: Rotorcraft
     loops: dict                 # pilot -> Loop
