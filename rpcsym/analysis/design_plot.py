@@ -31,8 +31,9 @@ def design_figure(result, fig=None):
     pilots = list(result.pilots)
     npl = len(pilots)
     if fig is None:
-        fig = plt.figure(figsize=(max(9.0, 3.6 * npl), 7.6))
-    gs = fig.add_gridspec(2, 2 * npl, height_ratios=(1.15, 1.0), hspace=0.55, wspace=0.9)
+        fig = plt.figure(figsize=(max(9.0, 3.6 * npl), 8.6))
+    gs = fig.add_gridspec(2, 2 * npl, height_ratios=(1.15, 1.0), hspace=0.55, wspace=0.9 if npl > 1 else 0.4, top=0.86, bottom=0.15,
+                          left=0.08, right=0.98)
     lo, hi = result.delay_range_s
     t_end = max(hi * 1.15, 0.3)
     delays = np.linspace(0.0, t_end, 480)
@@ -74,7 +75,7 @@ def design_figure(result, fig=None):
         for hh, ll in zip(*axx.get_legend_handles_labels()):
             seen.setdefault(ll, hh)
     fig.legend(list(seen.values()), list(seen.keys()), loc="upper center", ncol=len(seen), frameon=False,
-               bbox_to_anchor=(0.5, 1.0))
+               bbox_to_anchor=(0.5, 0.955))
 
     it = np.array([h["iteration"] for h in result.history], dtype=float)
     half = npl
@@ -108,5 +109,5 @@ def design_figure(result, fig=None):
     ax2.legend(loc="upper center", bbox_to_anchor=(0.5, -0.22), ncol=len(pilots), frameon=False, fontsize="small")
     state = "feasible" if result.feasible else "infeasible: best reachable"
     fig.suptitle(f"margin design ({state}): lowest $G_{{crit}}$ {result.best_margin:.3g}, target {result.target:g}",
-                 y=1.05, fontsize="medium")
+                 y=0.995, fontsize="medium")
     return fig
