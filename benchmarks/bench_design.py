@@ -2,7 +2,7 @@
 
 Run: ``python benchmarks/bench_design.py`` (or ``python -m benchmarks --only design``). The peer, measured in the
 same run, is one stability map from a parameter set: vehicle, loop of pilot 1, ``stability_map`` on 2000
-frequencies (what one design evaluation does per pilot). The target is 1.15 x the nominal lowest critical gain over
+frequencies (timed as a block of 40 maps, best of 3, like the designs). The target is 1.15 x the nominal lowest critical gain over
 [0, 0.6 s] and the three pilots (so that a change is needed whatever the nominal physics). Goals: one variable
 (``lag_damping``) under 2 s; four variables (``lag_damping, k_pzeta, k_pbeta, nu_theta``) with three pilots under
 10 s and at most 50 maps' worth of work.
@@ -33,7 +33,11 @@ def run() -> list[dict]:
     target = 1.15 * min(p.gain for p in margin_points(params))
     one_map(params)
     design(params, ONE, target=target, pilots=(1,))  # imports, compiled kernel
-    t_map = best_of(lambda: one_map(params.replace(lag_damping=0.001)), repeat=30)
+    # the peer is timed like the designs (best of 3 runs of a block of 40 maps of different designs), so that a
+    # loaded machine inflates both alike
+    variants = [params.replace(lag_damping=1e-4 * (i + 1)) for i in range(40)]
+    t_map = best_of(lambda: [one_map(v) for v in variants], repeat=3) / len(variants)
+    t_single = best_of(lambda: one_map(variants[0]), repeat=30)   # the luckiest single map, for the note
     rows = []
     for label, spec, pilots, goal_s in (("1 variable (lag_damping), 3 pilots", ONE, (1, 2, 3), 2.0),
                                         ("1 variable (lag_damping), pilot 1", ONE, (1,), 2.0),
@@ -49,7 +53,8 @@ def run() -> list[dict]:
         goal = f"< {goal_s:g} s" + (", <= 50 maps" if len(spec) == 4 else "")
         rows.append({"name": f"design, {label}", "seconds": t, "peer": "one stability map (n=2000)",
                      "peer_seconds": t_map, "goal": goal, "load": round(os.getloadavg()[0], 2),
-                     "note": (f"{worth:.1f} maps' worth; {r.iterations} iterations, {r.evaluations} design "
+                     "note": (f"{worth:.1f} maps' worth ({t / t_single:.0f} against the best single map of "
+                              f"{1e3 * t_single:.2f} ms); {r.iterations} iterations, {r.evaluations} design "
                               f"evaluations ({r.evaluations * len(pilots)} maps); feasible {r.feasible}")})
     return rows
 
