@@ -150,7 +150,8 @@ def run(args: argparse.Namespace) -> int:
                             for c in r.active]))
     else:
         print("no active constraint: the starting design already meets the target (nothing to change)")
-    print(f"{r.iterations} iterations, {r.evaluations} design evaluations ({len(r.pilots)} stability maps each)")
+    print(f"{r.iterations} iterations, {r.evaluations} design evaluations (the boundary of {len(r.pilots)} "
+          f"pilot{'s' if len(r.pilots) > 1 else ''} each)")
     if args.out:
         print(f"wrote {args.out}")
     return 0
