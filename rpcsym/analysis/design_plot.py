@@ -58,6 +58,12 @@ def design_figure(result, fig=None):
         if act:
             ax.plot([scale * k["delay_s"] for k in act], [k["gain"] for k in act], "o", color="tab:red",
                     markerfacecolor="none", markersize=9, markeredgewidth=1.6, label="active minimum", zorder=6)
+        elif not result.feasible:   # the minimum that limits the best margin reachable
+            mine = [k for k in result.constraints if k["pilot"] == p]
+            if mine and min(k["gain"] for k in mine) <= result.best_margin * (1 + 1e-6):
+                k = min(mine, key=lambda k: k["gain"])
+                ax.plot([scale * k["delay_s"]], [k["gain"]], "x", color="tab:red", markersize=9, markeredgewidth=1.8,
+                        label="limiting minimum", zorder=6)
         finite = np.concatenate([y[np.isfinite(y)] for y in ys]) if ys else np.array([result.target])
         y_lo = min(result.target, float(finite.min(initial=result.target))) / 1.35
         y_hi = max(result.target * 3, float(np.quantile(finite, 0.9)) if finite.size else 1.0) * 1.3
