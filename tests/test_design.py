@@ -363,7 +363,7 @@ def test_full_loop_path_equals_the_shared_modal_path(monkeypatch, nominal, targe
     design."""
     from rpcsym.analysis import margin_minima
 
-    monkeypatch.setattr(margin_minima._VehicleModal, "MODAL_TOL", -1.0)
+    monkeypatch.setattr(margin_minima.VehicleModal, "MODAL_TOL", -1.0)
     r = design(nominal, {"lag_damping": (0.0, 0.05)}, target=target)
     assert r.design["lag_damping"] == pytest.approx(lag_design.design["lag_damping"], rel=1e-8)
     for p in PILOTS:
@@ -383,3 +383,56 @@ def test_eight_coordinate_model(monkeypatch):
     r = design(params, {"lag_damping": (0.0, 0.05)}, target=t, pilots=(1, 3), model=fake_models.NAME)
     assert r.feasible and r.best_margin == pytest.approx(t, rel=1e-6)
     assert lowest_gcrit(params.replace(**r.design), (1, 3), model=fake_models.NAME) == pytest.approx(t, rel=1e-6)
+
+
+# ----------------------------------------------------------------------------------------------
+# the optional population constraint (common random numbers)
+
+
+def test_population_probability_gradient_and_common_random_numbers():
+    from rpcsym.analysis.design_population import population_from_spec
+    from rpcsym.analysis.margin_minima import DesignEvaluator
+
+    pop = population_from_spec({"samples": 16, "seed": 7})
+    again = population_from_spec({"samples": 16, "seed": 7})
+    assert [p.w_n for p in pop.pilots] == [p.w_n for p in again.pilots]   # the same pilots every time
+    ev = DesignEvaluator(rpcsym.bo105(), "residualized", ("lag_damping", "k_pzeta"), None, (1,), 0.0, TAU_MAX,
+                         None, 20.0, 2000)
+    x = np.array([0.002, -0.01])
+    g = pop.gradient(ev, ev.at(x))
+    for i in range(2):
+        h = 1e-6
+        xp, xm = x.copy(), x.copy()
+        xp[i] += h
+        xm[i] -= h
+        fd = (pop.evaluate(ev, ev.at(xp))["p"] - pop.evaluate(ev, ev.at(xm))["p"]) / (2 * h)
+        assert g[i] == pytest.approx(fd, rel=1e-5, abs=1e-9)
+    d = pop.evaluate(ev, ev.at(x))
+    assert 0.0 < d["p"] < 1.0 and 0.0 <= d["fraction"] <= 1.0
+
+
+def test_population_constraint_is_met_and_costs_more(nominal):
+    from rpcsym.analysis.design_population import population_from_spec
+    from rpcsym.analysis.margin_minima import DesignEvaluator
+
+    spec = {"samples": 16, "seed": 7}
+    pop = population_from_spec(spec)
+    ev = DesignEvaluator(nominal, "residualized", ("lag_damping",), None, (1,), 0.0, TAU_MAX, None, 20.0, 2000)
+    p0 = pop.evaluate(ev, ev.at(np.array([0.0])))["p"]
+    low_target = 0.5 * lowest_gcrit(nominal, (1,))     # met by the nominal: only the population constraint acts
+    r = design(nominal, {"lag_damping": (0.0, 0.05)}, target=low_target, pilots=(1,),
+               population={**spec, "p_max": 0.5 * p0})
+    assert r.feasible and r.population["active"] and not r.active
+    assert r.population["p_after"] == pytest.approx(0.5 * p0, rel=1e-6)
+    assert r.population["p_before"] == pytest.approx(p0, rel=1e-12)
+    assert r.design["lag_damping"] > 0
+
+
+@pytest.mark.parametrize("population, words", [
+    ({"samples": 0}, "samples"), ({"p_max": 0.0}, "p_max"), ({"p_max": 1.5}, "p_max"), ({"pilots": 3}, "unknown"),
+    ("lots", "mapping"),
+])
+def test_bad_population_specs(population, words):
+    with pytest.raises(ValueError) as exc:
+        design(variables={"lag_damping": (0.0, 0.05)}, population=population)
+    assert words in str(exc.value)

@@ -180,7 +180,11 @@ class DesignResult:
     history : list of dict
         Per iteration: ``iteration, objective, max_violation``, the variables and ``min_gain_pilot<N>``.
     iterations, evaluations : int
-        Optimiser iterations and design evaluations (each: one stability map per pilot).
+        Optimiser iterations and design evaluations (each: the boundary of every pilot).
+    population : dict or None
+        With a ``population`` constraint: its specification, the smoothed probability ``p_before``, ``p_after``
+        and the plain fractions ``fraction_before``, ``fraction_after``, ``active``, ``multiplier`` (``d objective /
+        d p_max``) and ``d_p`` (``dp/dx``).
     """
 
     variables: tuple
@@ -206,6 +210,7 @@ class DesignResult:
     history: list
     iterations: int
     evaluations: int
+    population: dict | None = None
     map_builder: Any = field(default=None, repr=False)
     _maps: dict = field(default_factory=dict, repr=False)
 
@@ -254,7 +259,7 @@ class DesignResult:
         keys = ("variables", "bounds", "units", "nominal", "design", "start", "objective", "weights",
                 "objective_value", "target", "pilots", "feasible", "best_margin", "success", "message",
                 "margins_before", "margins_after", "constraints", "bound_multipliers", "history", "iterations",
-                "evaluations")
+                "evaluations", "population")
         d = {k: getattr(self, k) for k in keys}
         d["delay_range_s"] = list(self.delay_range_s)
         d["change"] = self.change
@@ -272,6 +277,8 @@ class DesignResult:
         ``min_gain_pilot<N>``)."""
         keys = ["iteration", "objective", "max_violation", *self.variables,
                 *(f"min_gain_pilot{p}" for p in self.pilots)]
+        if self.history and "population_p" in self.history[0]:
+            keys.append("population_p")
         return {k: np.array([h[k] for h in self.history], dtype=float) for k in keys}
 
     def to_csv(self, path) -> None:
@@ -342,8 +349,8 @@ def design(system=None, variables: Mapping[str, tuple[float, float]] | None = No
            target: float = DEFAULT_TARGET, pilots: int | Sequence[int] = DEFAULT_PILOTS,
            delay_range=DEFAULT_DELAY_RANGE_S, objective: str = "change", weights: Mapping[str, float] | None = None,
            start: Mapping[str, float] | None = None, model: str = "residualized", f_min_hz: float | None = None,
-           f_max_hz: float = 20.0, n: int = 2000, max_iter: int = 60, progress: bool | Callable = False
-           ) -> DesignResult:
+           f_max_hz: float = 20.0, n: int = 2000, max_iter: int = 60, progress: bool | Callable = False,
+           population: Mapping[str, Any] | None = None) -> DesignResult:
     """The smallest change of the design variables that gives ``G_crit >= target`` over the delay window.
 
     Parameters
@@ -375,6 +382,11 @@ def design(system=None, variables: Mapping[str, tuple[float, float]] | None = No
         SLSQP iterations at most.
     progress : bool or callable
         One line per iteration on stderr (``True``) or passed to the callable.
+    population : mapping, optional
+        Also constrain the (smoothed) probability that a pilot of a Table 1 population is unstable at ``G_Y =
+        gain`` somewhere on the window to at most ``p_max``: ``{"samples": 100, "seed": 2026, "p_max": 0.05,
+        "gain": 1.0, "bandwidth": 0.05}`` (missing keys: these defaults; common random numbers,
+        :mod:`rpcsym.analysis.design_population`).
 
     Returns
     -------
@@ -418,6 +430,9 @@ def design(system=None, variables: Mapping[str, tuple[float, float]] | None = No
         if not lo[i] <= v <= hi[i]:
             raise ValueError(f"start: {nm} = {v:g} is outside its bounds [{lo[i]:g}, {hi[i]:g}]")
     say = _progress_writer(progress)
+    from rpcsym.analysis.design_population import population_from_spec
+
+    pop = population_from_spec(population)
 
     x0 = np.array([float(base[nm]) for nm in names])
     r = hi - lo
@@ -452,18 +467,24 @@ def design(system=None, variables: Mapping[str, tuple[float, float]] | None = No
         order = sorted(range(len(st.points)), key=lambda j: st.points[j][1].gain)[:n_slots]
         return st, order
 
+    n_pop = 1 if pop is not None else 0   # the population slot is the last one: 1 - p / p_max >= 0
+
     def cons(z):
         st, order = sorted_points(z)
-        c = np.full(n_slots, _PAD)
+        c = np.full(n_slots + n_pop, _PAD)
         c[:len(order)] = [math.log(st.points[j][1].gain / target) for j in order]
+        if pop is not None:
+            c[-1] = 1.0 - pop.evaluate(ev, st)["p"] / pop.p_max
         return c
 
     def cons_jac(z):
         st, order = sorted_points(z)
         g = ev.gradients(st)
-        J = np.zeros((n_slots, len(names)))
+        J = np.zeros((n_slots + n_pop, len(names)))
         for s, j in enumerate(order):
             J[s] = g[j] * r / st.points[j][1].gain
+        if pop is not None:
+            J[-1] = -pop.gradient(ev, st) * r / pop.p_max
         return J
 
     history: list[dict] = []
@@ -485,6 +506,8 @@ def design(system=None, variables: Mapping[str, tuple[float, float]] | None = No
         row = {"iteration": len(history), "objective": f(z), "max_violation": viol}
         row.update({nm: float(v) for nm, v in zip(names, x)})
         row.update({f"min_gain_pilot{p}": low[p]["gain"] for p in pil})
+        if pop is not None:
+            row["population_p"] = pop.evaluate(ev, st)["p"]
         history.append(row)
         converged = (len(history) > 1 and viol <= FEAS_TOL
                      and max(abs(row[nm] - history[-2][nm]) / ri for nm, ri in zip(names, r)) <= STEP_TOL
@@ -492,7 +515,8 @@ def design(system=None, variables: Mapping[str, tuple[float, float]] | None = No
         if say:
             say(f"design: iteration {row['iteration']:3d}  objective {row['objective']:.6g}  "
                 + "  ".join(f"{nm}={v:.6g}" for nm, v in zip(names, x)) + "  G_min "
-                + " ".join(f"p{p} {low[p]['gain']:.5g}" for p in pil))
+                + " ".join(f"p{p} {low[p]['gain']:.5g}" for p in pil)
+                + (f"  P(unstable) {row['population_p']:.4g}" if pop is not None else ""))
         if converged and stop[0]:
             raise StopIteration  # the design no longer moves: SLSQP would only polish rounding noise
 
@@ -522,7 +546,7 @@ def design(system=None, variables: Mapping[str, tuple[float, float]] | None = No
             return cons(y[:-1]) - y[-1]
 
         def g_jac(y):
-            return np.hstack([cons_jac(y[:-1]), -np.ones((n_slots, 1))])
+            return np.hstack([cons_jac(y[:-1]), -np.ones((n_slots + n_pop, 1))])
 
         y0 = np.append(z_best, cons(z_best).min())
         best = minimize(g_obj, y0, jac=g_grad, method="SLSQP", bounds=bounds + [(None, None)],
@@ -562,11 +586,23 @@ def design(system=None, variables: Mapping[str, tuple[float, float]] | None = No
         success = True  # SLSQP stopped (no more progress, or on rounding) at a KKT point
     before = _lowest(ev.at(x0).points, pil)
     after = _lowest(st.points, pil)
+    pop_out = None
+    if pop is not None:
+        p0, p1 = pop.evaluate(ev, ev.at(x0)), pop.evaluate(ev, st)
+        slot = n_slots  # the population slot
+        lam_p = next((float(lv) for sl, lv in zip(act_slots, lam) if sl == slot), 0.0)
+        pop_out = {**pop.to_dict(), "p_before": p0["p"], "fraction_before": p0["fraction"], "p_after": p1["p"],
+                   "fraction_after": p1["fraction"], "active": bool(feasible and lam_p > 0),
+                   # d objective / d p_max (the constraint is 1 - p / p_max >= 0)
+                   "multiplier": -lam_p / pop.p_max,
+                   "d_p": dict(zip(names, map(float, pop.gradient(ev, st))))}
     best_margin = min((q.gain for _, q in st.points), default=math.inf)
     obj_text = {"change": "the smallest change", "min": f"the smallest {names[iobj]}",
                 "max": f"the largest {names[iobj]}"}[kind]
     design_text = ", ".join(f"{nm} = {v:.6g}" for nm, v in zip(names, x_best))
     win = f"[{1e3 * tau_min:.0f}, {1e3 * tau_max:.0f}] ms"
+    if pop is not None:
+        win += f" and P(a population pilot unstable at G_Y = {pop.gain:g}) <= {pop.p_max:g}"
     if feasible:
         msg = (f"{obj_text} giving G_crit >= {target:g} on {win} for pilots {', '.join(map(str, pil))}: "
                f"{design_text} (lowest G_crit {best_margin:.6g})")
@@ -587,5 +623,5 @@ def design(system=None, variables: Mapping[str, tuple[float, float]] | None = No
         delay_range_s=(tau_min, tau_max), feasible=feasible, best_margin=float(best_margin), success=success,
         message=msg, margins_before=before, margins_after=after, constraints=constraints,
         bound_multipliers=bound_mult, history=history, iterations=int(getattr(res, "nit", 0)),
-        evaluations=ev.maps_built // len(pil),
+        evaluations=ev.maps_built // len(pil), population=pop_out,
         map_builder=lambda which: ev.full_maps(st0 if which == "before" else st))

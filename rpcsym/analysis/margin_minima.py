@@ -41,8 +41,9 @@ from rpcsym.model.rotorcraft import Rotorcraft
 from rpcsym.parameters.registry import TRIM_INPUTS
 from rpcsym.parameters.values import Params
 
-__all__ = ["MarginPoint", "MinimumPoint", "GridResponse", "DesignState", "DesignEvaluator", "margin_points", "local_minima",
-           "check_pilots", "check_window", "DEFAULT_PILOTS"]
+__all__ = ["MarginPoint", "MinimumPoint", "GridResponse", "VehicleModal", "FastLoop", "pilot_grid", "point_gradient",
+           "DesignState", "DesignEvaluator", "margin_points", "local_minima", "check_pilots", "check_window",
+           "DEFAULT_PILOTS"]
 
 _TWO_PI = 2.0 * math.pi
 #: Pilots of Table 1 constrained by default.
@@ -141,7 +142,7 @@ class _LoopEval:
         return H, L1, d2 / H - L1 * L1
 
 
-class _VehicleModal:
+class VehicleModal:
     """The vehicle through the gearing, ``h(s)`` (m/s^2 per stick %), from one modal form shared by all pilots:
     ``h, h'/h, (h'/h)'`` at real frequencies. ``ok`` is false when the modal form is ill-conditioned or disagrees
     with a direct solve (then the design uses full :class:`rpcsym.Loop` objects)."""
@@ -173,12 +174,12 @@ class _VehicleModal:
         return h, l1, 2.0 * (rt * t).sum(axis=1) / h - l1 * l1
 
 
-class _FastLoop:
-    """``H_nom`` of one pilot on a shared :class:`_VehicleModal` (what :class:`rpcsym.Loop` gives, without building
+class FastLoop:
+    """``H_nom`` of one pilot on a shared :class:`VehicleModal` (what :class:`rpcsym.Loop` gives, without building
     the vehicle's evaluator once per pilot): ``response`` for :class:`StabilityMap`, ``__call__`` for the local
     minima."""
 
-    def __init__(self, vm: _VehicleModal, pl):
+    def __init__(self, vm: VehicleModal, pl):
         self.vm, self.pilot = vm, pl
 
     def response(self, s):
@@ -223,7 +224,7 @@ def _solve(F, x, a, b, fa, fb, newton: bool) -> np.ndarray:
 
 def local_minima(ev, smap, tau_min: float, tau_max: float) -> list[MinimumPoint]:
     """Every local minimum of ``G_hat`` on the frequencies whose branches meet ``[tau_min, tau_max]``; ``ev(x) ->
-    (H, L_s, L_ss or None)`` at real frequencies (:class:`_LoopEval`, :class:`_FastLoop`)."""
+    (H, L_s, L_ss or None)`` at real frequencies (:class:`_LoopEval`, :class:`FastLoop`)."""
     w, G, ph, Hg = smap.omega, smap.gain, smap.phase, smap.response
     N = w.size
     lift = -np.floor((ph - math.pi - tau_min * w) / _TWO_PI)   # branch of the smallest delay >= tau_min
@@ -303,7 +304,7 @@ def local_minima(ev, smap, tau_min: float, tau_max: float) -> list[MinimumPoint]
     return out
 
 
-def _point_gradient(p: MinimumPoint, Lp: np.ndarray) -> np.ndarray:
+def point_gradient(p: MinimumPoint, Lp: np.ndarray) -> np.ndarray:
     """``dG/dx`` of one local minimum from ``L_p = d ln H/dx`` at its frequency (pilot-independent)."""
     if p.kind in ("tau_min", "tau_max"):
         Fw = p.L_s.real - p.fixed_delay
@@ -397,7 +398,7 @@ class GridResponse:
     phase: np.ndarray
 
 
-def _pilot_grid(lp: "_FastLoop", w: np.ndarray, h: np.ndarray) -> GridResponse | None:
+def pilot_grid(lp: "FastLoop", w: np.ndarray, h: np.ndarray) -> GridResponse | None:
     """The pilot's ``H_nom`` on the vehicle's refined grid (refined further where the pilot needs it)."""
     p = lp.pilot
     H = -pilot_response(1j * w, p.mu_p, p.t_z, p.t_p, p.xi, p.w_n) * h / G_ACCEL
@@ -425,7 +426,9 @@ class DesignState:
     loops: dict                 # pilot -> Loop
     maps: dict                  # pilot -> GridResponse (or StabilityMap)
     points: list                # [(pilot, MinimumPoint)]
+    shared: tuple | None = None  # (VehicleModal, refined grid w, h on it) when the modal form serves every pilot
     grad: np.ndarray | None = None
+    extra: dict = field(default_factory=dict)   # per-design results of other constraints (the population)
 
 
 class DesignEvaluator:
@@ -474,14 +477,14 @@ class DesignEvaluator:
         loops, maps, points = {}, {}, []
         self._fix_grid([make_loop(vehicle, pl, cxy=params.cxy) for pl in self.pilots.values()]
                        if self.grid["f_min_hz"] is None else ())
-        vm = _VehicleModal(vehicle, params)
+        vm = VehicleModal(vehicle, params)
         shared = self._shared_grid(vm) if vm.ok else None
         for pid, pl in self.pilots.items():
             self.maps_built += 1
             grid = None
             if shared is not None:
-                lp = _FastLoop(vm, pl)
-                grid = _pilot_grid(lp, *shared)
+                lp = FastLoop(vm, pl)
+                grid = pilot_grid(lp, *shared)
             if grid is None:   # the modal form is ill-conditioned (or the response not finite): full loop and map
                 lp = make_loop(vehicle, pl, cxy=params.cxy)
                 grid = stability_map(lp, tau_max_s=max(self.tau_max, 1e-3), **self.grid)
@@ -490,9 +493,9 @@ class DesignEvaluator:
                 ev = lp
             loops[pid], maps[pid] = lp, grid
             points += [(pid, q) for q in local_minima(ev, grid, self.tau_min, self.tau_max)]
-        return DesignState(params, vehicle, loops, maps, points)
+        return DesignState(params, vehicle, loops, maps, points, (vm, *shared) if shared is not None else None)
 
-    def _shared_grid(self, vm: "_VehicleModal"):
+    def _shared_grid(self, vm: "VehicleModal"):
         """The run's log grid refined where the vehicle's ``h`` changes fast (as :class:`StabilityMap` refines),
         and ``h`` on it: shared by the pilots."""
         if self._omega is None:
@@ -514,11 +517,17 @@ class DesignEvaluator:
             if not st.points or not P:
                 st.grad = np.zeros((len(st.points), P))
                 return st.grad
-            pl = next(iter(self.pilots.values()))
-            lp = make_loop(st.vehicle, pl, cxy=st.params.cxy)
-            s = np.array([1j * q.w for _, q in st.points])
-            dH = response_derivatives(lp, s, self.names)
-            H = lp.response(s)
-            Lp = np.array([dH[nm] / H for nm in self.names])   # (P, n_points): pilot-independent
-            st.grad = np.array([_point_gradient(q, Lp[:, j]) for j, (_, q) in enumerate(st.points)])
+            Lp = self.log_derivatives(st, np.array([q.w for _, q in st.points]))
+            st.grad = np.array([point_gradient(q, Lp[:, j]) for j, (_, q) in enumerate(st.points)])
         return st.grad
+
+    def log_derivatives(self, st: DesignState, w: np.ndarray) -> np.ndarray:
+        """``L_p = d ln H_nom / dx`` (n_vars, len(w)) at real frequencies ``w`` (rad/s): the same for every pilot
+        (:func:`rpcsym.analysis.gradients.response_derivatives` on the loop of the first pilot)."""
+        pl = next(iter(self.pilots.values()))
+        lp = make_loop(st.vehicle, pl, cxy=st.params.cxy)
+        s = 1j * np.asarray(w, dtype=float)
+        dH = response_derivatives(lp, s, self.names)
+        H = lp.response(s)
+        return np.array([dH[nm] / H for nm in self.names])
+

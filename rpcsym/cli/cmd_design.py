@@ -37,6 +37,12 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                       help="maximise this variable instead of the weighted change")
     parser.add_argument("--start", dest="start", action="append", default=[], metavar="NAME=V",
                         help="starting value of a variable (repeatable; default its nominal value)")
+    parser.add_argument("--p-max", dest="p_max", type=float, default=None, metavar="P",
+                        help="also keep the (smoothed) probability that a pilot of the Table 1 population is unstable "
+                             "at G_Y = 1 on the window at most P (common random numbers; docs/design.md)")
+    parser.add_argument("--samples", type=int, default=100, metavar="N",
+                        help="pilots of the population of --p-max (default 100)")
+    parser.add_argument("--seed", type=int, default=2026, metavar="S", help="seed of the population (default 2026)")
     parser.add_argument("--max-iter", dest="max_iter", type=int, default=60, metavar="K",
                         help="optimiser iterations at most (default 60)")
     parser.add_argument("--quiet", action="store_true", help="no progress line per iteration on stderr")
@@ -108,7 +114,9 @@ def run(args: argparse.Namespace) -> int:
     r = design(vehicle, variables, target=args.target, pilots=tuple(args.pilots or (1, 2, 3)),
                delay_range=(args.tau_min, tau_max), objective=objective, weights=_values(args.weights, "--weight"),
                start=_values(args.start, "--start"), f_min_hz=args.f_min_hz, f_max_hz=args.f_max_hz, n=args.n,
-               max_iter=args.max_iter, progress=not args.quiet)
+               max_iter=args.max_iter, progress=not args.quiet,
+               population=None if args.p_max is None else {"p_max": args.p_max, "samples": args.samples,
+                                                           "seed": args.seed})
     if not r.feasible:
         raise UsageError(r.message)
     if kind == "json":
@@ -140,6 +148,13 @@ def run(args: argparse.Namespace) -> int:
                          _fmt(a["gain"]), _fmt(1e3 * a["delay_s"], ".0f"), _fmt(a["freq_hz"]), a["kind"])
                         for p, b, a in ((p, r.margins_before[p], r.margins_after[p]) for p in r.pilots)]))
     print()
+    if r.population is not None:
+        q = r.population
+        print(f"P(a pilot of the population is unstable at G_Y = {q['gain']:g}) on the window, {q['samples']} pilots "
+              f"(seed {q['seed']}): smoothed {q['p_before']:.4g} -> {q['p_after']:.4g} (at most {q['p_max']:g}), "
+              f"sample fraction {q['fraction_before']:.4g} -> {q['fraction_after']:.4g}"
+              + (f"; active, multiplier {q['multiplier']:.4g} per unit of p_max" if q["active"] else ""))
+        print()
     if r.active:
         print("active constraints (multiplier: objective per unit of G_target; dG/dx: margin per unit of each "
               "variable):")
@@ -148,6 +163,8 @@ def run(args: argparse.Namespace) -> int:
                            [(str(c["pilot"]), c["kind"], f"{1e3 * c['delay_s']:.0f}", f"{c['freq_hz']:.4g}",
                              f"{c['gain']:.6g}", f"{c['multiplier']:.4g}", *(f"{c['d_gain'][n]:+.4g}" for n in r.variables))
                             for c in r.active]))
+    elif r.population is not None and r.population["active"]:
+        print("the population constraint is the only active one")
     else:
         print("no active constraint: the starting design already meets the target (nothing to change)")
     print(f"{r.iterations} iterations, {r.evaluations} design evaluations (the boundary of {len(r.pilots)} "
