@@ -23,6 +23,7 @@ from typing import Any, Callable, Mapping, Sequence
 
 import numpy as np
 
+from rpcsym.analysis.design_population import population_from_spec
 from rpcsym.analysis.margin_minima import (DEFAULT_PILOTS, DesignEvaluator, MarginPoint, check_pilots, check_window,
                                            margin_points)
 from rpcsym.analysis.stability import DEFAULT_DELAY_RANGE_S
@@ -430,8 +431,6 @@ def design(system=None, variables: Mapping[str, tuple[float, float]] | None = No
         if not lo[i] <= v <= hi[i]:
             raise ValueError(f"start: {nm} = {v:g} is outside its bounds [{lo[i]:g}, {hi[i]:g}]")
     say = _progress_writer(progress)
-    from rpcsym.analysis.design_population import population_from_spec
-
     pop = population_from_spec(population)
 
     x0 = np.array([float(base[nm]) for nm in names])
