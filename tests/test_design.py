@@ -436,3 +436,13 @@ def test_bad_population_specs(population, words):
     with pytest.raises(ValueError) as exc:
         design(variables={"lag_damping": (0.0, 0.05)}, population=population)
     assert words in str(exc.value)
+
+
+def test_report_cases_hold_any_nominal():
+    from rpcsym.presentation.design_section import design_cases
+
+    for changes in ({}, {"lag_damping": 0.08, "k_pzeta": 0.1}, {"k_pzeta": -0.4, "k_pbeta": 0.5}):
+        params = rpcsym.bo105().replace(**changes)
+        for _, _, variables in design_cases(params):
+            for name, (lo, hi) in variables.items():
+                assert lo < hi and lo <= params[name] <= hi

@@ -18,16 +18,30 @@ from rpcsym.parameters.values import Params, bo105
 __all__ = ["design_section", "design_cases"]
 
 
+def _around(params: Params, name: str, lo: float, hi: float) -> tuple[float, float]:
+    """``(lo, hi)``, stretched by its width beyond the nominal value when that lies outside (a nominal BO105 with
+    a damper or a coupling already fitted)."""
+    x0 = float(params[name])
+    if x0 > hi:
+        return lo, x0 + (hi - lo)
+    if x0 < lo:
+        return x0 - (hi - lo), hi
+    return lo, hi
+
+
 def design_cases(params: Params) -> list[tuple[str, str, dict]]:
-    """``(file stem, title, variables)`` of the three designs: the damper alone, the pitch-lag coupling alone, and
-    the combination of damper, pitch-lag and pitch-flap couplings and the blade pitch frequency (+-20 %)."""
+    """``(file stem, title, variables)`` of the three designs: the damper alone (``[0, 0.05]``), the pitch-lag
+    coupling alone (``[-0.3, 0]``), and the combination of damper, pitch-lag and pitch-flap (``[-0.3, 0.3]``)
+    couplings and the blade pitch frequency (+-20 %); bounds stretched to hold the nominal value."""
     nt = float(params.nu_theta)
+    lag = _around(params, "lag_damping", 0.0, 0.05)
+    kpz = _around(params, "k_pzeta", -0.3, 0.0)
+    kpb = _around(params, "k_pbeta", -0.3, 0.3)
     return [
-        ("design_lag_damping", "smallest lag damper", {"lag_damping": (0.0, 0.05)}),
-        ("design_k_pzeta", "smallest pitch-lag coupling", {"k_pzeta": (-0.3, 0.0)}),
+        ("design_lag_damping", "smallest lag damper", {"lag_damping": lag}),
+        ("design_k_pzeta", "smallest pitch-lag coupling", {"k_pzeta": kpz}),
         ("design_combination", "best combination (smallest weighted change)",
-         {"lag_damping": (0.0, 0.05), "k_pzeta": (-0.3, 0.0), "k_pbeta": (-0.3, 0.3),
-          "nu_theta": (0.8 * nt, 1.2 * nt)}),
+         {"lag_damping": lag, "k_pzeta": kpz, "k_pbeta": kpb, "nu_theta": (0.8 * nt, 1.2 * nt)}),
     ]
 
 
