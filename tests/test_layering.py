@@ -19,7 +19,7 @@ LAYERS = ("generated", "data", "parameters", "core", "model", "analysis", "studi
 
 #: modules whose job is drawing (matplotlib allowed in any of their functions)
 PLOTTING_MODULES = {"rpcsym.core.plotting", "rpcsym.studies.plotting", "rpcsym.presentation.figures",
-                    "rpcsym.analysis.sensitivity_plot"}
+                    "rpcsym.analysis.sensitivity_plot", "rpcsym.analysis.design_plot"}
 
 
 def module_name(path: Path) -> str:

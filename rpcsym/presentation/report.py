@@ -35,6 +35,7 @@ from rpcsym.analysis.stability import DEFAULT_DELAY_RANGE_S
 from rpcsym.core.jsonio import write_json
 from rpcsym.parameters.values import Params, bo105
 from rpcsym.core.outputs import output_folder
+from rpcsym.presentation.design_section import design_section
 
 __all__ = ["ReportOptions", "FigureWriter", "write_report", "modes_comparison", "check_output_folder", "beyond_boundary"]
 
@@ -822,6 +823,8 @@ def write_report(out: str | Path = "report", params: Params | None = None, optio
 
         bar.set_postfix_str("beyond the boundary")
         index += _write_beyond(out, beyond_boundary(params, options), options, save)
+        bar.set_postfix_str("design for margin")
+        index += design_section(out, params, model=options.model, dpi=options.dpi, save=save)
         index += ["## Figures", ""] + [f"### {s.section} {s.title}\n\n![{s.name}](study_{s.name}.png)\n"
                                        for s in study_list]
         bar.update()
