@@ -181,6 +181,7 @@ class DelaySystem:
         self._b = (Z.conj().T @ Bm)[:, 0]
         self._c = (Cm @ Z)[0]
         self.poles = self._diag.copy()
+        self._residues = _modal_residues(T, self._b, self._c)
         # Markov parameters M_k = C A^(k-1) B: H(s) = sum_k M_k s^-k for |s| > rho(A). The first non-zero one
         # gives the relative degree m and the asymptote H ~ M_m / s^m; the exactly-zero ones are set to 0.
         v = Bm[:, 0].copy()
@@ -236,18 +237,31 @@ class DelaySystem:
     def _solve_schur(self, s: np.ndarray, derivative: bool):
         T, d = self._T, self._diag
         n = d.size
-        X = np.empty((n,) + s.shape, dtype=complex)
-        for i in range(n - 1, -1, -1):
-            rhs = self._b[i] + (np.tensordot(T[i, i + 1:], X[i + 1:], axes=1) if i < n - 1 else 0.0)
-            X[i] = rhs / (s - d[i])
-        H = np.tensordot(self._c, X, axes=1)
+        shape = s.shape
+        s = s.reshape(-1)
+        X = np.empty((n, s.size), dtype=complex)
+        X[n - 1] = self._b[n - 1] / (s - d[n - 1])
+        for i in range(n - 2, -1, -1):
+            X[i] = (self._b[i] + T[i, i + 1:] @ X[i + 1:]) / (s - d[i])
+        H = (self._c @ X).reshape(shape)
         if not derivative:
             return H, None
         Y = np.empty_like(X)
-        for i in range(n - 1, -1, -1):
-            rhs = X[i] + (np.tensordot(T[i, i + 1:], Y[i + 1:], axes=1) if i < n - 1 else 0.0)
-            Y[i] = rhs / (s - d[i])
-        return H, -np.tensordot(self._c, Y, axes=1)
+        Y[n - 1] = X[n - 1] / (s - d[n - 1])
+        for i in range(n - 2, -1, -1):
+            Y[i] = (X[i] + T[i, i + 1:] @ Y[i + 1:]) / (s - d[i])
+        return H, -(self._c @ Y).reshape(shape)
+
+    def _newton_response(self, s: np.ndarray):
+        """``H`` and ``H'`` at the Newton iterates (1-D ``s``): the partial fractions ``sum_k r_k / (s - p_k)`` on
+        the Schur poles where the modal basis is well conditioned (one vectorised expression), else the Schur
+        back-substitution; beyond :attr:`series_radius` the Markov series (as :meth:`response_and_derivative`)."""
+        r = self._residues
+        if r is None or np.any(np.abs(s) > self.series_radius):
+            return self.response_and_derivative(s)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            inv = 1.0 / (s[:, None] - self._diag[None, :])
+            return inv @ r, -(inv * inv) @ r
 
     def response(self, s) -> np.ndarray:
         """``H(s)`` at complex ``s`` (rad/s), shape of ``s``."""
@@ -335,6 +349,28 @@ def check_gain_delay(gain, delay) -> tuple[float, float]:
     return check_gain("gain", gain), check_delay("delay", delay)
 
 
+#: largest condition number of the modal basis of the Schur form for which Newton evaluates H in partial fractions
+_MODAL_COND_MAX = 1e6
+
+
+def _modal_residues(T: np.ndarray, b: np.ndarray, c: np.ndarray) -> np.ndarray | None:
+    """Residues ``r_k`` of ``c (sI - T)^-1 b = sum_k r_k / (s - T_kk)`` for an upper-triangular ``T``, or None when
+    its eigenvector basis is ill conditioned (near-repeated poles: partial fractions lose digits there)."""
+    n = T.shape[0]
+    d = np.diag(T)
+    V = np.eye(n, dtype=complex)
+    with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
+        for k in range(1, n):  # eigenvector k of T: V[k, k] = 1, back-substitution above it
+            for i in range(k - 1, -1, -1):
+                V[i, k] = -(T[i, i + 1:k + 1] @ V[i + 1:k + 1, k]) / (d[i] - d[k])
+    if not np.all(np.isfinite(V)):
+        return None
+    V /= np.linalg.norm(V, axis=0)
+    if np.linalg.cond(V) > _MODAL_COND_MAX:
+        return None
+    return (c @ V) * np.linalg.solve(V, b)
+
+
 # --- spectral discretisation --------------------------------------------------------------------------
 def _cheb(N: int) -> np.ndarray:
     """Chebyshev differentiation matrix on the N+1 extremal points cos(j pi / N) (Trefethen)."""
@@ -394,7 +430,7 @@ def _newton(sys_: DelaySystem, gain: float, delay: float, s0: np.ndarray, tol: f
         if act.size == 0:
             break
         sa = s[act]
-        H, dH = sys_.response_and_derivative(sa)
+        H, dH = sys_._newton_response(sa)
         with np.errstate(over="ignore", invalid="ignore", divide="ignore"):
             q = gain * np.exp(-sa * delay) * H
             step = (1.0 + q) / (q * (dH / H - delay))

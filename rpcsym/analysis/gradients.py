@@ -202,15 +202,15 @@ def _directions(params: Params, names: tuple[str, ...], retrim: bool, cxy: float
 
 
 def _matrix_derivatives(vehicle: Rotorcraft, J: np.ndarray):
-    """``dM, dC, dK`` (P, n, n), ``dB`` (P, n, 2), ``dD`` (P, n) along the directions ``J`` (P, len(NAMES))."""
-    n, m = vehicle.B.shape
-    P = J.shape[0]
-    out = [np.zeros((P, n, n)), np.zeros((P, n, n)), np.zeros((P, n, n)), np.zeros((P, n, m)), np.zeros((P, n))]
-    for i in np.flatnonzero(np.any(J != 0, axis=0)):
-        d = vehicle.derivatives(NAMES[i])  # generated (all parameters evaluated once per vehicle); zero if unused
-        for k, key in enumerate(("M", "C", "K", "B")):
-            out[k] += J[:, i, None, None] * d[key]
-        out[4] += J[:, i, None] * d["D"][0]
+    """``dM, dC, dK`` (P, n, n), ``dB`` (P, n, 2), ``dD`` (P, n) along the directions ``J`` (P, len(NAMES)).
+
+    One contraction per matrix of ``J`` (restricted to the model's parameters: the others do not enter its
+    matrices) with the generated derivatives of every parameter (evaluated once per vehicle).
+    """
+    d = vehicle.parameter_derivatives()
+    Jm = J[:, [_MIDX[n] for n in vehicle.parameters]]
+    out = [np.tensordot(Jm, d[key], axes=1) for key in ("M", "C", "K", "B", "D")]
+    out[4] = out[4][:, 0]
     return tuple(out)
 
 

@@ -57,7 +57,6 @@ from rpcsym.parameters.registry import SPEC_BY_NAME, TRIM_INPUTS, TRIM_OUTPUTS, 
 from rpcsym.parameters.values import Params, bo105
 from rpcsym.model.catalog import DEFAULT_MODEL, resolve_model, unused_parameters
 from rpcsym.model.rotorcraft import Rotorcraft
-from rpcsym.model.hover_trim import apply_trim
 
 __all__ = [
     "add_params_arguments", "add_model_argument", "add_vehicle_arguments", "add_json_argument", "parse_set",
@@ -143,6 +142,8 @@ def params_from_args(args: argparse.Namespace) -> Params:
     if changes:
         params = params.replace(**changes)
     if any(name in changes for name in TRIM_INPUTS):
+        from rpcsym.model.hover_trim import apply_trim  # scipy.optimize: only when a trim input is set
+
         params = apply_trim(params)
         explicit = {k: v for k, v in changes.items() if k in TRIM_OUTPUTS}
         if explicit:

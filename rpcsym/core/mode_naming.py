@@ -46,6 +46,7 @@ coalesced into a pair; open only when fewer than two real roots exist): ``p_body
 """
 from __future__ import annotations
 
+import functools
 import itertools
 import math
 from dataclasses import dataclass
@@ -193,7 +194,7 @@ def assign(S: np.ndarray, limit: int = 2_000_000) -> np.ndarray:
     if count * n <= limit and count <= 50_000:
         Sp = np.full((n, c, r), _NEG)
         Sp[:, :k] = Sf
-        maps = np.array(list(itertools.permutations(range(c), r)), dtype=np.intp)  # maps[p, j]: mode of name j
+        maps = _injective_maps(c, r)  # maps[p, j]: mode of name j
         total = np.zeros((n, maps.shape[0]))
         for j in range(r):
             total += Sp[:, maps[:, j], j]
@@ -316,6 +317,57 @@ def _assign_by_kind(S, kinds, refs_kind):
     return out
 
 
+@functools.lru_cache(maxsize=64)
+def _injective_maps(c: int, r: int) -> np.ndarray:
+    """Every injective map of ``r`` names into ``c`` slots (``maps[p, j]``: slot of name ``j``), in the order of
+    :func:`itertools.permutations` (read-only, cached)."""
+    maps = np.array(list(itertools.permutations(range(c), r)), dtype=np.intp).reshape(-1, r)
+    maps.setflags(write=False)
+    return maps
+
+
+def _assign_one_by_kind(S: np.ndarray, kinds: np.ndarray, refs_kind) -> np.ndarray:
+    """:func:`_assign_by_kind` for one case: ``S (m, r)``, ``kinds (m,)`` -> ``(r,)`` (the same assignment, the
+    same sums in the same order, so the same choice among equal totals)."""
+    m, r = S.shape
+    out = np.full(r, -1, dtype=np.intp)
+    for kind in (ZERO, REAL, OSCILLATORY):
+        cols = [j for j, k in enumerate(refs_kind) if k == kind]
+        rows = np.flatnonzero(kinds == kind)
+        k, nr = rows.size, len(cols)
+        if not cols or k == 0:
+            continue
+        c = max(k, nr)
+        if math.perm(c, nr) > 50_000:  # as assign(): the larger problems by linear_sum_assignment
+            got = assign(S[np.ix_(rows, cols)][None])[0]
+        else:
+            sub = S[np.ix_(rows, cols)]
+            Sp = np.full((c, nr), _NEG)
+            Sp[:k] = np.where(np.isfinite(sub), sub, _NEG)
+            maps = _injective_maps(c, nr)
+            picked = Sp[maps, np.arange(nr)]
+            total = np.zeros(maps.shape[0])
+            for j in range(nr):
+                total += picked[:, j]
+            best = maps[int(np.argmax(total))]
+            ok = (best < k) & (Sp[best, np.arange(nr)] > _NEG / 2)
+            got = np.where(ok, best, -1)
+        for jj, j in enumerate(cols):
+            if got[jj] >= 0:
+                out[j] = rows[got[jj]]
+    return out
+
+
+def _apply_one(assigned: np.ndarray, S: np.ndarray, refs_all, min_score: float, m: int) -> np.ndarray:
+    """:func:`_apply` for one case: names ``(m,)``."""
+    out = np.full(m, "", dtype=object)
+    for j, name in enumerate(refs_all):
+        i = int(assigned[j])
+        if i >= 0 and math.isfinite(S[i, j]) and S[i, j] >= min_score:
+            out[i] = name
+    return out
+
+
 def name_modes(lam: np.ndarray, q: np.ndarray, weights: np.ndarray, omega, coords: Coordinates, *,
                kinds: np.ndarray | None = None, zero_tol=None, min_score: float = 0.05,
                leftovers: bool = True) -> NamedModes:
@@ -368,7 +420,6 @@ def name_modes(lam: np.ndarray, q: np.ndarray, weights: np.ndarray, omega, coord
     refs_all = [r[0] for r in refs] + ["body_oscillatory"]
     refs_group = [r[1] for r in refs] + ["body"]
     refs_kind = [r[2] for r in refs] + [OSCILLATORY]
-    labels = _apply(_assign_by_kind(S, kinds, refs_kind), S, refs_all, min_score, (nc, m))
     # names: a reference name only where its group is the mode's largest content
     fits = np.zeros_like(S, dtype=bool)
     for j, g in enumerate(refs_group):
@@ -377,7 +428,13 @@ def name_modes(lam: np.ndarray, q: np.ndarray, weights: np.ndarray, omega, coord
         else:
             fits[:, :, j] = dominant == g
     S_named = np.where(fits, S, -np.inf)
-    names = _apply(_assign_by_kind(S_named, kinds, refs_kind), S_named, refs_all, min_score, (nc, m))
+    if nc == 1:  # one vehicle (Rotorcraft.modes): the same rule without the batch machinery
+        labels = _apply_one(_assign_one_by_kind(S[0], kinds[0], refs_kind), S[0], refs_all, min_score, m)[None]
+        names = _apply_one(_assign_one_by_kind(S_named[0], kinds[0], refs_kind), S_named[0], refs_all,
+                           min_score, m)[None]
+    else:
+        labels = _apply(_assign_by_kind(S, kinds, refs_kind), S, refs_all, min_score, (nc, m))
+        names = _apply(_assign_by_kind(S_named, kinds, refs_kind), S_named, refs_all, min_score, (nc, m))
     # left-overs: <largest group>_<kind>, suffixed by increasing |lambda|
     for i in range(nc if leftovers else 0):
         used = set(names[i][names[i] != ""])

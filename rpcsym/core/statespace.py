@@ -59,7 +59,9 @@ def first_order(M, C, K, B, D, omega, radius, keep: np.ndarray | None = None):
     npos = keep.size
     om = np.asarray(omega, dtype=float).reshape(batch + (1, 1))
     rad = np.asarray(radius, dtype=float).reshape(batch + (1, 1))
-    MK, MC, MB = np.linalg.solve(M, K), np.linalg.solve(M, C), np.linalg.solve(M, B)
+    # one factorisation of M for every right-hand side
+    X = np.linalg.solve(M, np.concatenate((K, C, B), axis=-1))
+    MK, MC, MB = X[..., :n], X[..., n:2 * n], X[..., 2 * n:]
     m = npos + n
     A = np.zeros(batch + (m, m))
     A[..., np.arange(npos), npos + keep] = 1.0

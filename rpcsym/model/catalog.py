@@ -9,18 +9,25 @@ index ``rpcsym.generated.models`` (``MODELS = {name: {"options", "states", "para
 existed) the two built-in variants ``rigid`` and ``residualized`` are described from their modules'
 constants.
 
-Nothing is cached here: the index is a module (imported once by Python), and reading it is cheap.
+The catalogue (:func:`available_models`) is built once per index module (a test that installs another index
+gets its own), and :func:`evaluate` runs the compiled kernel of ``NAME_derivatives`` for one parameter set where it
+is available (the matrices bit for bit those of ``NAME.matrices``, the derivatives with them), else the
+pure-Python kernel of ``NAME.matrices``.
 """
 from __future__ import annotations
 
 import difflib
 import importlib
+import sys
 from dataclasses import dataclass
 from types import ModuleType
 from typing import Any, Mapping
 
+import numpy as np
+
 __all__ = ["ModelInfo", "DEFAULT_MODEL", "BUILTIN_MODELS", "available_models", "model_info", "model_module",
-           "derivatives_module", "check_model_name", "resolve_model", "as_model_name", "unused_parameters"]
+           "derivatives_module", "check_model_name", "resolve_model", "as_model_name", "unused_parameters",
+           "evaluate"]
 
 #: The model used when none is named (the paper's Table 3 model).
 DEFAULT_MODEL = "residualized"
@@ -73,6 +80,9 @@ class ModelInfo:
 
 
 def _index() -> ModuleType | None:
+    hit = sys.modules.get(_PACKAGE + ".models")
+    if hit is not None:
+        return hit
     try:
         return importlib.import_module(_PACKAGE + ".models")
     except ModuleNotFoundError as exc:
@@ -89,21 +99,33 @@ def _builtin(name: str) -> ModelInfo:
                      tuple(mod.STATES), tuple(mod.PARAMETERS), cyclic)
 
 
+#: (index module, its catalogue): rebuilt only when another index module is installed
+_CATALOGUE: tuple[ModuleType | None, dict[str, ModelInfo]] | None = None
+
+
+def _catalogue() -> dict[str, ModelInfo]:
+    global _CATALOGUE
+    index = _index()
+    if _CATALOGUE is not None and _CATALOGUE[0] is index:
+        return _CATALOGUE[1]
+    if index is None:
+        out = {n: _builtin(n) for n in BUILTIN_MODELS}
+    else:
+        out = {name: ModelInfo(name, str(d.get("description", "")), dict(d.get("options", {})),
+                               tuple(d["states"]), tuple(d["parameters"]), tuple(d.get("cyclic", ())))
+               for name, d in index.MODELS.items()}
+    _CATALOGUE = (index, out)
+    return out
+
+
 def available_models() -> dict[str, ModelInfo]:
     """Every model of the generated tree, ``name -> ModelInfo``, in declaration order."""
-    index = _index()
-    if index is None:
-        return {n: _builtin(n) for n in BUILTIN_MODELS}
-    out = {}
-    for name, d in index.MODELS.items():
-        out[name] = ModelInfo(name, str(d.get("description", "")), dict(d.get("options", {})),
-                              tuple(d["states"]), tuple(d["parameters"]), tuple(d.get("cyclic", ())))
-    return out
+    return dict(_catalogue())
 
 
 def check_model_name(name: str) -> str:
     """``name`` if it is a generated model, else ``ValueError`` listing the models and the closest one."""
-    models = available_models()
+    models = _catalogue()
     if isinstance(name, str) and name in models:
         return name
     hit = difflib.get_close_matches(str(name), list(models), n=1, cutoff=0.4)
@@ -145,17 +167,50 @@ def as_model_name(model: str | bool | None) -> str:
 
 def model_info(name: str) -> ModelInfo:
     """The :class:`ModelInfo` of one model (``ValueError`` for an unknown name)."""
-    return available_models()[check_model_name(name)]
+    return _catalogue()[check_model_name(name)]
+
+
+def _module(full: str) -> ModuleType:
+    hit = sys.modules.get(full)
+    return hit if hit is not None else importlib.import_module(full)
 
 
 def model_module(name: str) -> ModuleType:
     """The generated module ``rpcsym.generated.NAME`` (``matrices(p)`` and the constants)."""
-    return importlib.import_module(f"{_PACKAGE}.{check_model_name(name)}")
+    return _module(f"{_PACKAGE}.{check_model_name(name)}")
 
 
 def derivatives_module(name: str) -> ModuleType:
     """The generated module ``rpcsym.generated.NAME_derivatives`` (``derivatives(p)``)."""
-    return importlib.import_module(f"{_PACKAGE}.{check_model_name(name)}_derivatives")
+    return _module(f"{_PACKAGE}.{check_model_name(name)}_derivatives")
+
+
+def evaluate(name: str, p: np.ndarray) -> tuple[tuple[np.ndarray, ...], tuple[np.ndarray, ...] | None]:
+    """``(M, C, K, B, D)`` of model ``name`` at one parameter vector ``p`` (its ``PARAMETERS`` order), and their
+    derivatives where they come free.
+
+    Where the compiled kernel of ``NAME_derivatives`` runs (``KERNEL == "native"``, see ``generated/_native.py``)
+    it gives every matrix and derivative in one call (the matrices bit for bit those of ``NAME.matrices``), and
+    both are returned; otherwise (no compiler, ``RPCSYM_NATIVE=0``, a module without the fused kernel) the
+    pure-Python kernel ``NAME.matrices`` runs and the derivatives are ``None`` (``NAME_derivatives.derivatives``
+    computes them on demand). For a batch of parameter sets ``NAME.matrices`` (numpy, vectorised) is the faster
+    path: call it directly.
+    """
+    name = check_model_name(name)
+    der = sys.modules.get(f"{_PACKAGE}.{name}_derivatives")
+    if der is None:
+        try:
+            der = importlib.import_module(f"{_PACKAGE}.{name}_derivatives")
+        except ModuleNotFoundError:
+            der = None
+    fused = getattr(der, "matrices_and_derivatives", None)
+    if fused is not None:
+        kernel = getattr(der, "KERNEL", None)
+        if kernel == "native":
+            return fused(p)
+        if kernel is None:  # first evaluation: this call resolves the kernel (and builds it if needed)
+            return fused(p)
+    return _module(f"{_PACKAGE}.{name}").matrices(p), None
 
 
 def unused_parameters(names, model: str, always_used=()) -> list[str]:
@@ -164,7 +219,7 @@ def unused_parameters(names, model: str, always_used=()) -> list[str]:
     Parameters that no model takes (trim inputs, loop gearings) are never reported, nor those in
     ``always_used`` (e.g. the trim inputs, which act through the trim outputs).
     """
-    models = available_models()
+    models = _catalogue()
     own = set(models[check_model_name(model)].parameters)
     anywhere = set().union(*(set(m.parameters) for m in models.values()))
     return [n for n in names if n in anywhere and n not in own and n not in set(always_used)]

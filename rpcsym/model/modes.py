@@ -39,8 +39,6 @@ from typing import Any, Iterable, Iterator, Mapping, Sequence
 import numpy as np
 
 from rpcsym.core.statespace import first_order
-import scipy.linalg
-from scipy.optimize import linear_sum_assignment
 
 from rpcsym.core.mode_naming import (KIND_NAMES, OSCILLATORY, REAL, REFERENCE_NAMES, ZERO, coordinate_groups,
                                      name_modes)
@@ -376,16 +374,31 @@ def _zero_basis(V: np.ndarray, n: int) -> list[np.ndarray]:
     return [basis[i % len(basis)] for i in range(k)]
 
 
-def _eig(A: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Eigen-decomposition by the QZ algorithm on ``(A, I)``.
+def _residuals(A: np.ndarray, lam: np.ndarray, V: np.ndarray) -> np.ndarray:
+    return np.linalg.norm(A @ V - V * lam, axis=0) / np.maximum(np.linalg.norm(V, axis=0), 1e-300)
 
-    ``numpy.linalg.eig`` (LAPACK ``dgeev``) balances the matrix first; with the attitude columns of
-    the state matrix zero up to rounding (entries ~1e-16) the balancing scaling can return wrong
-    eigenvectors (residuals of order ``|A|``). ``dggev`` permutes but does not scale with ``B = I``.
+
+#: eigenvector residuals ``|A v - lambda v| / |v|`` (relative to ``max(|A|, 1)``) accepted from ``dgeev``
+FAST_EIG_RTOL = 1e-10
+
+
+def _eig(A: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Eigen-decomposition: ``numpy.linalg.eig`` (LAPACK ``dgeev``) with a residual check, else QZ on ``(A, I)``.
+
+    ``dgeev`` balances the matrix first; with the attitude columns of the state matrix zero up to rounding
+    (entries ~1e-16) the balancing scaling can return wrong eigenvectors (residuals of order ``|A|``). Every
+    eigenvector's residual is therefore checked (:data:`FAST_EIG_RTOL`); where one fails, the QZ algorithm
+    ``dggev`` (which permutes but does not scale with ``B = I``) decomposes the matrix instead.
     """
+    scale = max(float(np.linalg.norm(A)), 1.0)
+    lam, V = np.linalg.eig(A)
+    if np.all(_residuals(A, lam, V) <= FAST_EIG_RTOL * scale):
+        return lam, V
+    import scipy.linalg
+
     lam, V = scipy.linalg.eig(A, np.eye(A.shape[0]))
-    res = np.linalg.norm(A @ V - V * lam, axis=0) / np.maximum(np.linalg.norm(V, axis=0), 1e-300)
-    if not np.all(res <= 1e-6 * max(np.linalg.norm(A), 1.0)):
+    res = _residuals(A, lam, V)
+    if not np.all(res <= 1e-6 * scale):
         raise ValueError("eigen-decomposition failed: eigenvector residuals too large "
                          f"(max {res.max():.3g} for |A| = {np.linalg.norm(A):.3g})")
     return lam, V
@@ -653,6 +666,8 @@ def track_modes(items: Iterable, *, min_mac: float = 0.1) -> ModeTracks:
                 S[i, j] = _similarity(shape_prev, lam_prev, _shape(m, cur.weights), m.eigenvalue, scale_extra)
                 if rn == m.name:
                     S[i, j] += 1e-9
+        from scipy.optimize import linear_sum_assignment
+
         rows, cols = linear_sum_assignment(-S)
         mapping: dict[str, str] = {}
         used: set[str] = set()

@@ -1,6 +1,7 @@
 """The air-resonance vehicle: matrices of a generated model (chosen by name), state space in seconds."""
 from __future__ import annotations
 
+import math
 from functools import cached_property
 from types import ModuleType
 from typing import Mapping
@@ -10,7 +11,7 @@ import numpy as np
 from rpcsym.core.statespace import first_order
 from rpcsym.parameters.registry import SPEC_BY_NAME, unknown_name_error
 from rpcsym.parameters.values import Params, bo105
-from rpcsym.model.catalog import as_model_name, derivatives_module, model_module, resolve_model
+from rpcsym.model.catalog import as_model_name, derivatives_module, evaluate, model_module, resolve_model
 
 __all__ = ["Rotorcraft", "STATES", "INPUTS", "generated_module"]
 
@@ -39,15 +40,16 @@ def check_blade_geometry(params: Params) -> None:
     ValueError
         Naming the parameters and the allowed range.
     """
-    m, R, inertia = params.blade_mass, params.radius, params.blade_flap_inertia
+    m, R, inertia = params["blade_mass"], params["radius"], params["blade_flap_inertia"]
     disc = 12 * inertia / m - 3 * R**2
     lo, hi = 0.99 * m * R**2 / 3, m * R**2
     if disc < 0 or not (lo <= inertia < hi):
         raise ValueError(f"blade_flap_inertia {inertia:g} kg m^2 is inconsistent with blade_mass {m:g} kg and "
                          f"radius {R:g} m: allowed [{lo:.4g}, {hi:.4g}) (uniform blade from r0 to R)")
-    r0 = (-R + np.sqrt(disc)) / 2
-    if r0 >= params.lag_hinge_offset * R:
-        raise ValueError(f"lag_hinge_offset {params.lag_hinge_offset:g} must exceed the blade root "
+    r0 = (-R + math.sqrt(disc)) / 2
+    lag_hinge = params["lag_hinge_offset"]
+    if r0 >= lag_hinge * R:
+        raise ValueError(f"lag_hinge_offset {lag_hinge:g} must exceed the blade root "
                          f"r0/R = {r0 / R:.4g} implied by blade_mass and blade_flap_inertia")
 
 
@@ -96,12 +98,14 @@ class Rotorcraft:
         self.model = resolve_model(model, residualize)
         check_blade_geometry(params)
         self.params = params
-        self._module = model_module(self.model)
-        self.states: tuple[str, ...] = tuple(self._module.STATES)
-        self.parameters: tuple[str, ...] = tuple(self._module.PARAMETERS)
-        self.cyclic: tuple[str, ...] = tuple(getattr(self._module, "CYCLIC", ("alpha_x", "alpha_y")))
-        self.inputs: tuple[str, ...] = tuple(getattr(self._module, "INPUTS", INPUTS))
-        M, C, K, B, D = self._module.matrices(params.vector(self.parameters))
+        self._module = module = model_module(self.model)
+        self.states: tuple[str, ...] = tuple(module.STATES)
+        self.parameters: tuple[str, ...] = tuple(module.PARAMETERS)
+        self.cyclic: tuple[str, ...] = tuple(getattr(module, "CYCLIC", ("alpha_x", "alpha_y")))
+        self.inputs: tuple[str, ...] = tuple(getattr(module, "INPUTS", INPUTS))
+        self._vector = params.vector(self.parameters)
+        # the compiled kernel where it runs: every matrix and every derivative in one call (catalog.evaluate)
+        (M, C, K, B, D), self._derivatives = evaluate(self.model, self._vector)
         self.M, self.C, self.K, self.B, self.D = M, C, K, B, D
 
     @property
@@ -121,7 +125,9 @@ class Rotorcraft:
 
     @cached_property
     def _all_derivatives(self):
-        return derivatives_module(self.model).derivatives(self.params.vector(self.parameters))
+        if self._derivatives is not None:
+            return self._derivatives
+        return derivatives_module(self.model).derivatives(self._vector)
 
     def derivatives(self, name: str) -> Mapping[str, np.ndarray]:
         """Partial derivatives of the non-dimensional matrices with respect to one parameter.
@@ -144,6 +150,17 @@ class Rotorcraft:
             return {k: np.zeros_like(m) for k, m in zip(MATRIX_NAMES, mats)}
         i = self.parameters.index(name)
         return {k: d[i] for k, d in zip(MATRIX_NAMES, self._all_derivatives)}
+
+    def parameter_derivatives(self) -> Mapping[str, np.ndarray]:
+        """Partial derivatives of the non-dimensional matrices with respect to every parameter of the model.
+
+        Returns
+        -------
+        dict
+            Keys ``M, C, K, B, D``; axis 0 runs over :attr:`parameters` (shapes ``(P, n, n)``, ``(P, n, 2)``,
+            ``(P, 1, n)``), per unit of each parameter. Read-only views shared with :meth:`derivatives`.
+        """
+        return dict(zip(MATRIX_NAMES, self._all_derivatives))
 
     def state_space(self):
         """First-order form in seconds.

@@ -18,7 +18,6 @@ which one a system uses.
 from __future__ import annotations
 
 import numpy as np
-import scipy.linalg
 
 __all__ = ["StateSpaceResponse", "vehicle_response", "as_complex_frequencies", "MAX_MODAL_CONDITION"]
 
@@ -124,6 +123,8 @@ class StateSpaceResponse:
             self._diag, self._R = modal
             return
         self.method = "schur"
+        import scipy.linalg  # here, not at import: commands that never evaluate a response start faster
+
         T, Z = scipy.linalg.schur(A.astype(complex), output="complex")
         self._T = T
         self._diag = np.diag(T).copy()
