@@ -26,8 +26,11 @@ parameter sets ``p`` of shape (..., n_params). A readable dump of every closed-f
 """
 from __future__ import annotations
 
+import ast
 import hashlib
+import re
 from pathlib import Path
+from typing import Mapping
 
 import jinja2
 import sympy as sp
@@ -804,8 +807,14 @@ def entries_section(model: Model) -> list[str]:
     return lines
 
 
-def generate_index(models: list[Model], default: str) -> str:
-    """Source of ``generated/models.py``: every generated model with its options, states and parameters."""
+def index_entry(model: Model) -> dict:
+    """One model's entry of ``generated/models.py`` (plain values; :func:`render_index` prints them)."""
+    return {"options": dict(model.options), "states": tuple(model.states), "parameters": model_parameters(model),
+            "cyclic": tuple(model.cyclic), "description": model.description}
+
+
+def render_index(entries: Mapping[str, Mapping], default: str) -> str:
+    """Source of ``generated/models.py`` from ``{name: index_entry}`` (in generation order)."""
     import sympy
 
     lines = [
@@ -818,18 +827,55 @@ def generate_index(models: list[Model], default: str) -> str:
         "",
         "MODELS = {",
     ]
-    for m in models:
+    for name, d in entries.items():
         lines += [
-            f"    {m.name!r}: {{",
-            f"        \"options\": {dict(m.options)!r},",
-            f"        \"states\": {tuple(m.states)!r},",
-            f"        \"parameters\": {model_parameters(m)!r},",
-            f"        \"cyclic\": {tuple(m.cyclic)!r},",
-            f"        \"description\": {m.description!r},",
+            f"    {name!r}: {{",
+            f"        \"options\": {dict(d['options'])!r},",
+            f"        \"states\": {tuple(d['states'])!r},",
+            f"        \"parameters\": {tuple(d['parameters'])!r},",
+            f"        \"cyclic\": {tuple(d['cyclic'])!r},",
+            f"        \"description\": {d['description']!r},",
             "    },",
         ]
     lines += ["}", "", f"DEFAULT = {default!r}", ""]
     return "\n".join(lines)
+
+
+def generate_index(models: list[Model], default: str) -> str:
+    """Source of ``generated/models.py``: every generated model with its options, states and parameters."""
+    return render_index({m.name: index_entry(m) for m in models}, default)
+
+
+def read_index(text: str) -> dict[str, dict]:
+    """The ``MODELS`` dict of a ``generated/models.py`` source (a literal; nothing is executed)."""
+    tree = ast.parse(text)
+    for node in tree.body:
+        if isinstance(node, ast.Assign) and [getattr(t, "id", None) for t in node.targets] == ["MODELS"]:
+            return ast.literal_eval(node.value)
+    raise ValueError("no MODELS = {...} in the index")
+
+
+#: the provenance line every generated file carries (line 2): ``# sympy V; inputs sha256 H`` (``<!-- ... -->``
+#: in ``entries.md``)
+_PROVENANCE = re.compile(r"^(?:# |<!-- )sympy (\S+); inputs sha256 ([0-9a-f]{64})(?: -->)?$", re.MULTILINE)
+
+
+def recorded_provenance(text: str) -> tuple[str, str] | None:
+    """``(sympy version, inputs sha256)`` recorded in the opening lines of a generated file, or None."""
+    hit = _PROVENANCE.search("\n".join(text.split("\n", 4)[:4]))
+    return (hit.group(1), hit.group(2)) if hit else None
+
+
+def split_entries(text: str) -> tuple[list[str], dict[str, list[str]]]:
+    """``generated/entries.md`` as (header lines, ``{model: section lines}``), so that ``"\\n".join(header +
+    sections...) + "\\n"`` gives the text back (the inverse of :func:`generate_entries`)."""
+    lines = text[:-1].split("\n") if text.endswith("\n") else text.split("\n")
+    starts = [i for i, ln in enumerate(lines) if re.match(r"^## (?:Variant|Model) `[^`]+`$", ln)]
+    header = lines[:starts[0]] if starts else lines
+    sections = {}
+    for a, b in zip(starts, starts[1:] + [len(lines)]):
+        sections[lines[a].split("`")[1]] = lines[a:b]
+    return header, sections
 
 
 def generate_entries(models: list[Model]) -> str:

@@ -1,8 +1,9 @@
 """The derivation: generated code vs sympy, parameter derivatives, multiblade sums, trim consistency.
 
-The symbolic models come from the derivation cache that ``python -m derive [--check]`` leaves behind
-(``derive.cache``; derived once now if it is missing or stale), so a test run derives them at most once.
-The tests are marked ``slow``.
+The symbolic models come from the derivation cache that ``python -m derive`` leaves behind (``derive.cache``,
+through ``tests/derived.py``): the README's ``--check-fast`` leaves the one model it regenerates (``rigid``), the
+full ``--check`` every model; a test of a model that is not cached is skipped (``.ci/run`` runs this file again
+after the full check). A test run derives each model at most once. The tests are marked ``slow``.
 """
 from __future__ import annotations
 
@@ -11,6 +12,7 @@ import pytest
 
 sp = pytest.importorskip("sympy")
 
+import derived  # noqa: E402
 import rpcsym  # noqa: E402
 from rpcsym.generated import residualized, residualized_derivatives, rigid, rigid_derivatives  # noqa: E402
 from rpcsym.generated.models import MODELS as GENERATED  # noqa: E402
@@ -19,13 +21,6 @@ from rpcsym.parameters.registry import MATRIX_PARAMETERS, SPEC_BY_NAME  # noqa: 
 pytestmark = pytest.mark.slow
 
 MODULES = {"rigid": (rigid, rigid_derivatives), "residualized": (residualized, residualized_derivatives)}
-
-
-@pytest.fixture(scope="session")
-def models():
-    import derive.cache
-
-    return derive.cache.models()
 
 
 def random_params(n: int, seed: int = 0, names=MATRIX_PARAMETERS) -> np.ndarray:
@@ -47,13 +42,13 @@ def random_params(n: int, seed: int = 0, names=MATRIX_PARAMETERS) -> np.ndarray:
 
 
 @pytest.mark.parametrize("name", list(GENERATED))
-def test_generated_matches_lambdify(models, name):
+def test_generated_matches_lambdify(name):
     from derive.codegen import model_parameters
     from derive.symbols import P
 
     from modal import module
 
-    model = models[name]
+    model = derived.model(name)
     mod = module(name)
     assert model_parameters(model) == mod.PARAMETERS
     assert tuple(model.states) == mod.STATES and tuple(model.cyclic) == mod.CYCLIC
@@ -68,12 +63,10 @@ def test_generated_matches_lambdify(models, name):
                                        err_msg=f"{name} {mat} at set {k}")
 
 
-def test_collective_inflow_decouples(models):
+@pytest.mark.parametrize("name", [n for n, d in GENERATED.items() if d["options"].get("inflow") == "pitt_peters"])
+def test_collective_inflow_decouples(name):
     """Hover: no cyclic or airframe coordinate drives the collective inflow (docs/model.md sec. 16.3)."""
-    inflow = [m for m in models.values() if m.options.get("inflow") == "pitt_peters"]
-    assert inflow
-    for m in inflow:
-        assert m.checks["collective_inflow_forcing"] == 0, m.name
+    assert derived.model(name).checks["collective_inflow_forcing"] == 0
 
 
 def test_derivatives_batch_equals_single():
@@ -85,21 +78,20 @@ def test_derivatives_batch_equals_single():
             np.testing.assert_allclose(b[k], s, rtol=1e-13, atol=1e-14)
 
 
-def test_undeclared_symbol_refused(models):
+def test_undeclared_symbol_refused():
     from derive.codegen import _check_symbols
 
     with pytest.raises(ValueError, match="undeclared symbol"):
-        _check_symbols([models["rigid"].M[0, 0] + sp.Symbol("mystery")])
+        _check_symbols([derived.model("rigid").M[0, 0] + sp.Symbol("mystery")])
 
 
-def test_codegen_deterministic_and_checked_in(models):
+def test_codegen_deterministic_and_checked_in():
     """Generation is a function of the symbolic model: twice the same text, equal to the checked-in file
     (one model here; ``python -m derive --check`` compares every file byte for byte), and every generated
     file carries the hash of the current derivation sources."""
     from derive.codegen import ROOT, generate_derivatives, generate_matrices, inputs_hash
 
-    assert set(models) == set(GENERATED)
-    model = models["rigid"]
+    model = derived.model("rigid")
     a, b = generate_matrices(model), generate_matrices(model)
     assert a == b
     assert a == (ROOT / "generated" / "rigid.py").read_text(encoding="utf-8"), (
@@ -143,7 +135,7 @@ def test_symbolic_and_numeric_coleman_agree():
 
 @pytest.mark.parametrize("n_blades", [3, 4, 5])
 @pytest.mark.parametrize("name", ["rigid", "residualized", "residualized_full", "residualized_uncoupled"])
-def test_blade_sum_is_time_invariant(models, n_blades, name):
+def test_blade_sum_is_time_invariant(n_blades, name):
     """An explicit numeric sum of the per-blade equations over N blades, at any azimuth, with the pitching-
     moment selection of the model's pitch_terms applied numerically, gives the generated matrices (the
     symbolic path averages over psi instead)."""
@@ -172,7 +164,8 @@ def test_blade_sum_is_time_invariant(models, n_blades, name):
 
 # ---- trim consistency ----------------------------------------------------------------------------------
 
-def test_trim_coning_equation_is_the_derived_zeroth_order_flap_equation(models):
+def test_trim_coning_equation_is_the_derived_zeroth_order_flap_equation():
+    derived.model("rigid")  # the default loads come with it (from the cache)
     from derive.assemble import loads
     from derive.multiblade import average_over_azimuth
     from derive.symbols import K_beta, PARAMETER_SYMBOLS, beta0

@@ -205,16 +205,16 @@ def test_code_generation_form_is_the_full_form():
     form. Putting the names back gives the full entries (random parameter values: the nominal model, one
     with the full pitch terms, both offset models); the regrouping is exact and shorter."""
     sp = pytest.importorskip("sympy")
-    import derive.cache
+    import derived
     from derive.assemble import _horner
     from derive.codegen import model_parameters
     from derive.symbols import P, beta0, hinge_e, hinge_L
 
-    models = derive.cache.models()
     rng = np.random.default_rng(3)
-    assert not models["rigid"].definitions and not models["rigid"].compact
+    rigid = derived.model("rigid")
+    assert not rigid.definitions and not rigid.compact
     for name in ("residualized", "residualized_full", *OFFSET):
-        model = models[name]
+        model = derived.model(name)
         assert [str(s) for s, _ in model.definitions][-1] == "pitch_denominator_inverse"
         syms = [P[n] for n in model_parameters(model)]
         values = dict(zip(syms, rng.uniform(0.3, 0.9, len(syms))))

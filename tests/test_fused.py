@@ -168,13 +168,12 @@ def test_derivatives_equal_sympy_diff_of_the_entries():
     that reach the matrices along different paths (every parameter: tests/test_derivation.py, against finite
     differences), at two parameter sets."""
     sp = pytest.importorskip("sympy")
-    import derive.cache
+    import derived
     from derive.symbols import P
 
-    models = derive.cache.models()
     for name, subset in (("rigid", ("radius", "lock_number", "k_pbeta", "blade_flap_inertia", "twist")),
                          ("residualized", ("k_pzeta", "blade_mass"))):
-        model, (_, dmod) = models[name], MODULES[name]
+        model, (_, dmod) = derived.model(name), MODULES[name]
         names = list(dmod.PARAMETERS)
         syms = [P[n] for n in names]
         which = [names.index(n) for n in subset]
