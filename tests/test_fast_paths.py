@@ -297,3 +297,16 @@ def test_unknown_model_is_one_line(derive_main, capsys):
     assert derive_main.main(["--check", "--model", "rigd"]) == 2
     err = capsys.readouterr().err
     assert err.count("\n") == 1 and "unknown model 'rigd'" in err
+
+
+def test_ci_runs_the_readme_test_command_first():
+    from pathlib import Path
+
+    root = Path(__file__).resolve().parent.parent
+    readme = (root / "README.md").read_text(encoding="utf-8")
+    command = next(ln.strip() for ln in readme.splitlines() if "python -m pytest" in ln and "pip install" in ln)
+    run = [ln.strip() for ln in (root / ".ci" / "run").read_text(encoding="utf-8").splitlines()
+           if ln.strip() and not ln.lstrip().startswith("#")]
+    first = next(i for i, ln in enumerate(run) if "pip install" in ln)
+    assert run[first] == command
+    assert "python -m derive --check" in run[first + 1:]  # the full regeneration check after it
