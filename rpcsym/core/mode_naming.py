@@ -240,8 +240,20 @@ class NamedModes:
     dominant: np.ndarray
 
 
+_REFERENCES: dict[tuple, list] = {}
+
+
 def _reference_names(coords: Coordinates) -> list[tuple[str, str, int]]:
-    """(name, group, kind) of every reference name this model's coordinates allow, in documented order."""
+    """(name, group, kind) of every reference name this model's coordinates allow, in documented order (once
+    per coordinate set)."""
+    key = (coords.groups, tuple(sorted(coords.pairs)))
+    hit = _REFERENCES.get(key)
+    if hit is None:
+        hit = _REFERENCES.setdefault(key, _reference_names_of(coords))
+    return hit
+
+
+def _reference_names_of(coords: Coordinates) -> list[tuple[str, str, int]]:
     out = []
     for name in REFERENCE_NAMES:
         group, _, what = name.partition("_")

@@ -404,6 +404,17 @@ def _eig(A: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     return lam, V
 
 
+_COORDINATES: dict[tuple, Any] = {}
+
+
+def _coordinates(states: tuple[str, ...], cyclic: tuple[str, ...]):
+    """:func:`rpcsym.core.mode_naming.coordinate_groups`, once per (states, cyclic)."""
+    hit = _COORDINATES.get((states, cyclic))
+    if hit is None:
+        hit = _COORDINATES.setdefault((states, cyclic), coordinate_groups(states, cyclic))
+    return hit
+
+
 def modes_from_state_matrix(A: np.ndarray, omega: float, weights: Sequence[float], *,
                             zero_tol: float | None = None, min_score: float = 0.05,
                             states: Sequence[str] = DOFS, cyclic: Sequence[str] = CYCLIC) -> ModeSet:
@@ -461,7 +472,7 @@ def modes_from_state_matrix(A: np.ndarray, omega: float, weights: Sequence[float
     lams = np.array([[l for l, _, _ in entries]], dtype=complex)
     kinds = np.array([[k for _, _, k in entries]], dtype=np.int8)
     qs = np.array([v[:n] for v in vecs], dtype=complex).reshape(1, len(entries), n)
-    coords = coordinate_groups(states, cyclic)
+    coords = _coordinates(states, tuple(cyclic))
     named = name_modes(lams, qs, weights[None, :], omega, coords, kinds=kinds, min_score=min_score)
     modes = []
     for k, ((l, _, kind), v) in enumerate(zip(entries, vecs)):
