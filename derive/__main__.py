@@ -296,6 +296,10 @@ def main(argv=None) -> int:
     if args.check_fast:  # the cheap part first: a stale tree fails before any derivation
         problems += provenance_problems() + index_problems()
         problems += [f"{rel} belongs to no declared model (delete it)" for rel in orphans()]
+        if problems:
+            for line in problems:
+                print(f"derive --check-fast: stale: {line} (run `python -m derive`)", file=sys.stderr)
+            return 1
     if chosen is None:
         files, models, timings = derive_all(verbose=not args.quiet, jobs=jobs)
         names = list(models)
