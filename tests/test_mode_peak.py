@@ -11,11 +11,11 @@ UNCOUPLED = "residualized_uncoupled"  # the model of uncoupled_bo105 (roll-only 
 
 
 def test_issue_figures():
-    """2.5 dB on the uncoupled model (the figure issue 11 measured), 4.8 dB on the nominal (pitched flexure,
-    seat with the recoil)."""
+    """2.5 dB on the uncoupled model (the figure issue 11 measured), 6.3 dB on the nominal (pitched flexure,
+    seat with the recoil, lag hinge from the damper figures: docs/model.md sec. 9, 17.S)."""
     assert mode_peak(rpcsym.Rotorcraft(uncoupled_bo105(), model=UNCOUPLED)).peak_db == pytest.approx(2.5, abs=0.1)
     nominal = mode_peak(rpcsym.Rotorcraft())
-    assert nominal.peak_db == pytest.approx(4.8, abs=0.1)
+    assert nominal.peak_db == pytest.approx(6.3, abs=0.1)
     assert abs(nominal.peak_freq_hz - nominal.mode_freq_hz) < 0.1
 
 

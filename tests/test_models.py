@@ -98,6 +98,12 @@ def test_options_off_reproduce_the_default_model(name):
     if opts.get("flap_lag_coupling") != MODELS[DEFAULT]["options"].get("flap_lag_coupling"):
         # the structural flap-lag coupling is off at R = 0 (it adds springs only, no coordinates)
         p0 = p0.replace(flexure_coupling=0.0)
+    if opts.get("pitch_moment") != MODELS[DEFAULT]["options"].get("pitch_moment"):
+        # the two forms of the residualized pitch's moment agree at a consistent trim (docs/model.md sec. 7);
+        # the data file's trim is rounded to 6 digits
+        from rpcsym.model.hover_trim import apply_trim
+
+        p0 = apply_trim(p0)
     if opts.get("flap_hinge", "centre_spring") != "centre_spring":
         # the offset hinge is the centre spring at zero offset, with the (coincident) lag hinge at the centre
         # too and the blade mass from the rotor centre (r0 = 0); tests/test_flap_hinge.py has the physics
@@ -311,7 +317,9 @@ def test_term_study_uses_the_declarations():
     assert term_study.spec("displacement").name == "residualized"
     assert term_study.spec("full").name == "residualized_full"
     undeclared = term_study.spec("aerodynamic")
-    assert undeclared.resolved() == {**declared.get("residualized").resolved(), "pitch_terms": "aerodynamic"}
+    # (pitch_moment applies only to the term sets that keep the lag displacement of both parts)
+    expected = {k: v for k, v in declared.get("residualized").resolved().items() if k != "pitch_moment"}
+    assert undeclared.resolved() == {**expected, "pitch_terms": "aerodynamic"}
     # a declared term set is evaluated from its generated code
     p = rpcsym.bo105()
     for a, b in zip(term_study.matrices_function(declared.get("residualized_full"))(p),

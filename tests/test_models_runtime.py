@@ -49,7 +49,8 @@ def test_params_vector_by_name():
     np.testing.assert_array_equal(p.vector(names), [p.omega, p.nu_zeta, p.radius])
     np.testing.assert_array_equal(p.vector(Rotorcraft().parameters)[:len(p.matrix_vector())], p.matrix_vector())
     assert Rotorcraft().parameters[len(p.matrix_vector()):] == ("mass", "flexure_coupling", "flexure_flap_frequency",
-                                                              "flexure_lag_frequency", "flexure_pitch_offset")
+                                                              "flexure_lag_frequency", "flexure_pitch_offset",
+                                                              "precone")
     with pytest.raises(ValueError, match="did you mean 'nu_zeta'"):
         p.vector(["nu_zta"])
 
@@ -129,8 +130,8 @@ def test_cli_models_and_model_option(fake, capsys):
     assert doc["default"] == "residualized"
     got = {m["name"]: m for m in doc["models"]}
     assert got[fake]["states"] == list(fake_models.STATES) and got[fake]["cyclic"] == list(fake_models.CYCLIC)
-    assert got["rigid"]["options"]["pitch"] == "rigid" and len(got["residualized"]["parameters"]) == 30
-    assert len(got["residualized_uncoupled"]["parameters"]) == 25
+    assert got["rigid"]["options"]["pitch"] == "rigid" and len(got["residualized"]["parameters"]) == 31
+    assert len(got["residualized_uncoupled"]["parameters"]) == 26
     rc, out, _ = run_cli(capsys, "models")
     assert rc == 0 and all(n in out for n in got)
     rc, out, err = run_cli(capsys, "modes", "--model", fake, "--json")

@@ -537,7 +537,10 @@ def test_tracking_keeps_names_through_parameter_sweeps(residualize):
     nominal one (a pair turning into two real roots is physics, e.g. nu_beta -> 1 over-damps the
     flap regressive mode; naming beyond is the documented left-over rule):
     (a) each rotor mode and each attitude root has the same tracked name as its content name, and so
-    do the subsidences whenever the content names are unambiguous (see _body_names_unambiguous);
+    do the subsidences whenever the content names are unambiguous (see _body_names_unambiguous), except
+    where a root named after its airframe content at nominal (``pitch_real``, ``roll_oscillatory``) turns
+    rotor- or subsidence-named along the sweep (a content crossing: e.g. nu_beta - 6 % on the nominal
+    model; the tracker keeps the nominal name by continuity);
     (b) each rotor mode moves continuously: its new eigenvalue is nearer its own previous one than
     any other rotor mode's; (c) no rotor mode is lost."""
     base = bo105()
@@ -560,8 +563,14 @@ def test_tracking_keeps_names_through_parameter_sweeps(residualize):
                     checked += ("roll_subsidence", "pitch_subsidence")
                 by_vec = {id(m.eigenvector): m.name for m in tracked}  # same Mode data, relabelled
                 for m in own:
-                    if m.name in checked and by_vec[id(m.eigenvector)] != m.name:
-                        failures.append((name, float(values[k]), "name", m.name, by_vec[id(m.eigenvector)]))
+                    tracked_name = by_vec[id(m.eigenvector)]
+                    if tracked_name not in checked and tracked_name.endswith(("_real", "_oscillatory")):
+                        # a content crossing along the sweep: the root whose largest content was the airframe at
+                        # nominal (named <group>_<kind>) becomes rotor-dominated; the tracker keeps the nominal
+                        # root's name by continuity, which (b) checks
+                        continue
+                    if m.name in checked and tracked_name != m.name:
+                        failures.append((name, float(values[k]), "name", m.name, tracked_name))
             rotor = [tn for tn in ROTOR_NAMES if tn in tracks]
             for tn in rotor:
                 lam = tracks[tn][:stable]
