@@ -157,9 +157,13 @@ def test_loader_disabled_and_unwritable_cache(tmp_path, monkeypatch):
     blocker = tmp_path / "file"
     blocker.write_text("not a directory")
     monkeypatch.setenv("RPCSYM_CACHE", str(blocker / "cache"))
-    monkeypatch.setenv("CC", sys.executable)  # exists, so the failure is the cache directory
+    monkeypatch.setenv("CC", sys.executable)  # exists, but is no C compiler: the build fails
+    monkeypatch.setattr(_native, "_PRIVATE", [])
+    monkeypatch.setattr(_native, "_NOTES", set())
     native, error = _native.resolve("rigid", rigid_derivatives._C_SOURCE, len(rigid_derivatives.PARAMETERS), rigid_derivatives._SIZE)
-    assert native is None and error.startswith(("FileExistsError", "NotADirectoryError", "OSError"))
+    # the cache cannot be created: the build goes to a private folder (and says so), and fails there
+    assert native is None and error.startswith("RuntimeError") and "failed (exit" in error
+    assert _native._PRIVATE and _native._PRIVATE[0] != blocker / "cache"
 
 
 @pytest.mark.slow
