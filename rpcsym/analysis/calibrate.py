@@ -35,6 +35,7 @@ from dataclasses import dataclass, field
 import numpy as np
 from scipy.optimize import least_squares
 
+from rpcsym.core.outputs import write_text_atomic
 from rpcsym.parameters.registry import TRIM_OUTPUTS
 from rpcsym.parameters.values import Params, bo105
 from rpcsym.parameters.reference import ReferenceMode, table
@@ -242,5 +243,5 @@ def write_data_file(result: CalibrationResult, path, source=None) -> list[str]:
         text, n = pattern.subn(lambda m: f"{m.group(1)}{value:.6g}{m.group(3)}", text)
         if n:
             done.append(name)
-    path.write_text(text, encoding="utf-8")
+    write_text_atomic(path, text)  # no link followed, never truncated (rpcsym.core.outputs)
     return done

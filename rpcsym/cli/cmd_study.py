@@ -2,8 +2,10 @@
 from __future__ import annotations
 
 import argparse
+import contextlib
 import sys
 
+from rpcsym.core.outputs import output_run
 from rpcsym.cli.common import (add_json_argument, add_model_argument, add_params_arguments, model_and_params_from_args,
                                print_json)
 
@@ -31,7 +33,13 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    """Print the summary of each study (table, or ``--json``: summary rows per study); write files to ``--out``."""
+    """Print the summary of each study (table, or ``--json``: summary rows per study); write files to ``--out``
+    (locked for the run, with a manifest: :func:`rpcsym.core.outputs.output_run`)."""
+    with contextlib.ExitStack() as stack:
+        return _run(args, stack)
+
+
+def _run(args: argparse.Namespace, stack: contextlib.ExitStack) -> int:
     from rpcsym import studies as st
     from rpcsym.core.limits import FREQ_POINTS_MAX, check_count
 
@@ -51,6 +59,7 @@ def run(args: argparse.Namespace) -> int:
 
         use_agg()
         out = check_output_folder(args.out)
+        stack.enter_context(output_run(out, "--out", "rpcsym study", replace=False))
     collected = {}
     cache: dict = {}  # the nominal case of most studies is computed once
     from tqdm import tqdm

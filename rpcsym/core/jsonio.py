@@ -51,7 +51,7 @@ def dumps(obj: Any, indent: int | None = 2, compact: bool = False) -> str:
 
 
 def write_json(path: str | os.PathLike, obj: Any, indent: int | None = 2, compact: bool = False,
-               atomic: bool = False) -> Path:
+               atomic: bool = True) -> Path:
     """Write :func:`dumps` of ``obj`` (and a final newline) to ``path``; ``atomic``: through a private temporary
     in the same folder replaced into place (:func:`rpcsym.core.outputs.write_atomic`: no fixed temporary name, no
     link followed). Returns the path."""

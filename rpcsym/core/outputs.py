@@ -10,21 +10,34 @@ Rules (docs/DEVELOPING.md):
   (atomic; an existing link at the target is replaced, not followed) -- :func:`write_atomic`;
 * a run that writes into a folder over several steps (Monte-Carlo with ``--resume``) holds an exclusive lock on
   ``FOLDER/.rpcsym.lock`` (:func:`folder_lock`); a second run on the same folder is refused with one line. The
-  lock is an ``flock`` on the open file: it is released when the process ends, also after a crash.
+  lock is an ``flock`` on the open file: it is released when the process ends, also after a crash;
+* a run that writes a whole folder (``study --out``, ``report``) runs inside :func:`output_run`: the folder lock,
+  and at the end a manifest ``FOLDER/written.json`` of every file the run wrote (name, size, sha256). With
+  ``replace`` (a report: the folder is one run's) the files an earlier run listed and this one did not write
+  are removed when they are unchanged since (their digest), else listed as ``stale``; without it (``study``,
+  which adds studies to a folder) the earlier entries are kept.
+
+:func:`write_atomic` and :func:`open_atomic` ``fsync`` the data before the rename, so a killed run leaves either
+the old file or the new one, never a truncated one.
 """
 from __future__ import annotations
 
 import contextlib
+import hashlib
+import json
 import os
+import stat
 import tempfile
 from pathlib import Path
-from typing import Callable, Iterator, BinaryIO
+from typing import IO, Callable, Iterator, BinaryIO
 
-__all__ = ["output_file", "output_folder", "write_atomic", "write_text_atomic", "check_writable", "folder_lock",
-           "LOCK_NAME"]
+__all__ = ["output_file", "output_folder", "write_atomic", "write_text_atomic", "open_atomic", "check_writable",
+           "folder_lock", "output_run", "OutputRun", "record", "LOCK_NAME", "MANIFEST_NAME"]
 
 #: Name of the lock file of an output folder.
 LOCK_NAME = ".rpcsym.lock"
+#: Name of the manifest of an output folder (:func:`output_run`).
+MANIFEST_NAME = "written.json"
 
 
 def output_file(path, option: str = "--out") -> Path:
@@ -82,13 +95,33 @@ def check_writable(folder: Path, option: str = "--out") -> None:
 
 
 def write_atomic(path, write: Callable[[BinaryIO], None]) -> Path:
-    """Write ``path`` atomically: ``write(fh)`` fills a private temporary in the same folder, which then replaces
-    ``path``. On any error the temporary is removed and ``path`` is untouched."""
+    """Write ``path`` atomically: ``write(fh)`` fills a private temporary in the same folder, which is
+    ``fsync``-ed and then replaces ``path`` (a link at ``path`` is replaced, never followed). On any error the
+    temporary is removed and ``path`` is untouched."""
+    with _atomic(path, "wb") as fh:
+        write(fh)
+    return Path(path)
+
+
+def write_text_atomic(path, text: str) -> Path:
+    """:func:`write_atomic` for UTF-8 text."""
+    return write_atomic(path, lambda fh: fh.write(text.encode("utf-8")))
+
+
+def open_atomic(path, newline: str | None = "") -> "contextlib.AbstractContextManager[IO[str]]":
+    """``with open_atomic(path) as fh:`` -- a UTF-8 text file (``newline=""`` for :mod:`csv`) that replaces
+    ``path`` when the block ends without an error (as :func:`write_atomic`); on an error ``path`` is untouched."""
+    return _atomic(path, "w", newline=newline)
+
+
+@contextlib.contextmanager
+def _atomic(path, mode: str, newline: str | None = None):
     p = Path(path)
     fd, tmp = tempfile.mkstemp(dir=p.parent if str(p.parent) else ".", prefix=f".{p.name}.", suffix=".tmp")
     try:
-        with os.fdopen(fd, "wb") as fh:
-            write(fh)
+        text = {} if "b" in mode else {"encoding": "utf-8", "newline": newline}
+        with os.fdopen(fd, mode, **text) as fh:
+            yield fh
             fh.flush()
             os.fsync(fh.fileno())
         os.chmod(tmp, 0o666 & ~_umask())
@@ -97,12 +130,7 @@ def write_atomic(path, write: Callable[[BinaryIO], None]) -> Path:
         with contextlib.suppress(OSError):
             os.unlink(tmp)
         raise
-    return p
-
-
-def write_text_atomic(path, text: str) -> Path:
-    """:func:`write_atomic` for UTF-8 text."""
-    return write_atomic(path, lambda fh: fh.write(text.encode("utf-8")))
+    record(p)
 
 
 def _umask() -> int:
@@ -140,3 +168,130 @@ def folder_lock(folder, option: str = "--out") -> Iterator[Path]:
         yield path
     finally:
         os.close(fd)  # releases the lock
+
+
+# --- runs that write a whole folder: lock + manifest --------------------------------------------------------
+_RUNS: list["OutputRun"] = []
+
+
+def record(path) -> None:
+    """Tell the active :func:`output_run` of ``path``'s folder (if any) that this run writes ``path`` (called by
+    the atomic writers; call it for a file written by another process, e.g. a figure worker)."""
+    p = Path(path).absolute()
+    for run in _RUNS:
+        if p.parent == run.folder:
+            run.written.setdefault(p.name, None)
+
+
+class OutputRun:
+    """The files one run writes into its folder (see :func:`output_run`).
+
+    Attributes
+    ----------
+    folder : Path
+    written : dict
+        Names written by this run (in the order written).
+    removed, stale : list of str
+        After the run: the files of an earlier run removed, and those kept because they changed since.
+    """
+
+    def __init__(self, folder: Path, program: str, replace: bool):
+        self.folder = Path(folder).absolute()
+        self.program = program
+        self.replace = bool(replace)
+        self.written: dict[str, None] = {}
+        self.removed: list[str] = []
+        self.stale: list[str] = []
+
+    def previous(self) -> dict[str, dict]:
+        """The entries of the folder's manifest before this run (``{}`` if none or unreadable)."""
+        try:
+            fd = os.open(self.folder / MANIFEST_NAME, os.O_RDONLY | getattr(os, "O_NOFOLLOW", 0)
+                         | getattr(os, "O_NONBLOCK", 0))
+        except OSError:
+            return {}
+        try:
+            if not stat.S_ISREG(os.fstat(fd).st_mode):
+                return {}
+            with os.fdopen(fd, "rb", closefd=False) as fh:
+                doc = json.loads(fh.read(1 << 24).decode("utf-8"))
+            entries = doc.get("files", []) if isinstance(doc, dict) else []
+            return {e["name"]: e for e in entries if isinstance(e, dict) and _plain_name(e.get("name"))}
+        except (ValueError, OSError, RecursionError, TypeError, KeyError, AttributeError):
+            return {}
+        finally:
+            os.close(fd)
+
+    def finish(self) -> Path:
+        """Write the manifest; remove (``replace``) or keep the earlier run's files this run did not write."""
+        before = self.previous()
+        entries = {}
+        for name in self.written:
+            entry = _describe(self.folder / name)
+            if entry is not None:
+                entries[name] = entry
+        for name, old in before.items():
+            if name in entries or name == MANIFEST_NAME:
+                continue
+            if not self.replace:
+                entries[name] = old
+                continue
+            now = _describe(self.folder / name)
+            if now is None:
+                continue  # gone already
+            if now.get("sha256") == old.get("sha256"):
+                with contextlib.suppress(OSError):
+                    os.unlink(self.folder / name)  # a link is removed itself, never its target
+                    self.removed.append(name)
+                    continue
+            self.stale.append(name)
+        doc = {"program": self.program, "files": list(entries.values()), "removed": self.removed,
+               "stale": self.stale}
+        with _atomic(self.folder / MANIFEST_NAME, "w") as fh:
+            fh.write(json.dumps(doc, indent=1) + "\n")
+        return self.folder / MANIFEST_NAME
+
+
+def _plain_name(name) -> bool:
+    return isinstance(name, str) and name not in ("", ".", "..") and "/" not in name and "\0" not in name
+
+
+def _describe(path: Path) -> dict | None:
+    """``{"name", "bytes", "sha256"}`` of a regular file (not followed if a link), else ``None``."""
+    try:
+        fd = os.open(path, os.O_RDONLY | getattr(os, "O_NOFOLLOW", 0) | getattr(os, "O_NONBLOCK", 0))
+    except OSError:
+        return None
+    try:
+        if not stat.S_ISREG(os.fstat(fd).st_mode):
+            return None
+        h, size = hashlib.sha256(), 0
+        while True:
+            chunk = os.read(fd, 1 << 20)
+            if not chunk:
+                break
+            h.update(chunk)
+            size += len(chunk)
+        return {"name": path.name, "bytes": size, "sha256": h.hexdigest()}
+    finally:
+        os.close(fd)
+
+
+@contextlib.contextmanager
+def output_run(folder, option: str = "--out", program: str = "rpcsym", replace: bool = True) -> Iterator[OutputRun]:
+    """Hold the folder's lock (:func:`folder_lock`) for one run and write its manifest when it ends without an
+    error (module docstring). The files are recorded by the atomic writers and :func:`record`.
+
+    Raises
+    ------
+    ValueError
+        Another run holds the folder (one line).
+    """
+    with folder_lock(folder, option):
+        run = OutputRun(Path(folder), program, replace)
+        _RUNS.append(run)
+        try:
+            yield run
+        finally:
+            _RUNS.remove(run)
+        run.finish()

@@ -38,6 +38,7 @@ from typing import Any, Iterable, Iterator, Mapping, Sequence
 
 import numpy as np
 
+from rpcsym.core.outputs import open_atomic
 from rpcsym.core.statespace import first_order
 import scipy.linalg
 from scipy.optimize import linear_sum_assignment
@@ -274,7 +275,7 @@ class ModeSet(Sequence[Mode]):
         import csv
 
         dofs = list(self._modes[0].participation) if self._modes else []
-        with open(path, "w", newline="", encoding="utf-8") as fh:
+        with open_atomic(path) as fh:  # no link followed, never truncated (rpcsym.core.outputs)
             w = csv.writer(fh)
             w.writerow(["name", "kind", "real", "imag", "freq_hz", "damping_ratio"] + [f"p_{d}" for d in dofs])
             for m in self._modes:

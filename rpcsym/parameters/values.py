@@ -177,7 +177,7 @@ class Params(Mapping[str, float]):
             lines.append(f"{name} = {{ " + ", ".join(fields) + " }")
         text = "\n".join(lines) + "\n"
         if path is not None:
-            Path(path).write_text(text, encoding="utf-8")
+            _write_text_atomic(Path(path), text)
         return text
 
     @classmethod
@@ -296,3 +296,28 @@ def bo105() -> Params:
     if _BO105 is None:
         _BO105 = load_data_file("bo105.toml")
     return _BO105
+
+
+def _write_text_atomic(path: Path, text: str) -> None:
+    """Write ``text`` to ``path`` through a private temporary in the same folder, ``fsync``-ed and renamed over
+    ``path`` (no link followed, never a truncated file). The same rule as ``rpcsym.core.outputs.write_atomic``,
+    which this layer (below ``rpcsym.core``) cannot import."""
+    import os
+    import tempfile
+
+    fd, tmp = tempfile.mkstemp(dir=path.parent if str(path.parent) else ".", prefix=f".{path.name}.", suffix=".tmp")
+    try:
+        with os.fdopen(fd, "wb") as fh:
+            fh.write(text.encode("utf-8"))
+            fh.flush()
+            os.fsync(fh.fileno())
+        mask = os.umask(0)
+        os.umask(mask)
+        os.chmod(tmp, 0o666 & ~mask)
+        os.replace(tmp, path)
+    except BaseException:
+        try:
+            os.unlink(tmp)
+        except OSError:
+            pass
+        raise

@@ -401,7 +401,7 @@ def save_pickled(blob: bytes, path: str, dpi: int = 150, pdf: bool = False) -> s
     use_agg()
     fig = pickle.loads(blob)
     if pdf:
-        fig.savefig(Path(path).with_suffix(".pdf"))
+        save_figure(fig, Path(path).with_suffix(".pdf"), dpi="figure", close=False)  # atomic (rpcsym.core.outputs)
     save(fig, path, dpi=dpi)
     return path
 

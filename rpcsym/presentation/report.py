@@ -34,7 +34,8 @@ from rpcsym.analysis.gradients import DEFAULT_DELAY as DEFAULT_GRADIENT_DELAY_S
 from rpcsym.analysis.stability import DEFAULT_DELAY_RANGE_S
 from rpcsym.core.jsonio import write_json
 from rpcsym.parameters.values import Params, bo105
-from rpcsym.core.outputs import output_folder
+from rpcsym.core.plotting import save_figure
+from rpcsym.core.outputs import open_atomic, output_folder, output_run, record, write_text_atomic
 
 __all__ = ["ReportOptions", "FigureWriter", "write_report", "modes_comparison", "check_output_folder", "beyond_boundary"]
 
@@ -128,6 +129,9 @@ class FigureWriter:
         from rpcsym.presentation.figures import save as save_now, save_pickled
 
         path = Path(path)
+        record(path)  # written here or by a worker: in the folder's manifest (rpcsym.core.outputs.output_run)
+        if self.pdf:
+            record(path.with_suffix(".pdf"))
         blob = None
         if self._pool is not None:
             try:
@@ -136,7 +140,7 @@ class FigureWriter:
                 blob = None
         if blob is None:
             if self.pdf:
-                fig.savefig(path.with_suffix(".pdf"))
+                save_figure(fig, path.with_suffix(".pdf"), dpi="figure", close=False)
             return save_now(fig, path, dpi=dpi)
         from rpcsym.core.plotting import pyplot
 
@@ -531,7 +535,7 @@ def _write_beyond(out: Path, b: dict, options: ReportOptions, save) -> list[str]
     if cases:
         sims = [{"sim": c["sim"], "label": _case_label(c), "root": c["roots"].rightmost} for c in cases]
         save(simulation_figure(sims), out / "delayed_simulation.png", dpi=options.dpi)
-        with (out / "delayed_simulation.csv").open("w", newline="") as fh:
+        with open_atomic(out / "delayed_simulation.csv") as fh:
             w = csv.writer(fh)
             head = ["t_s"]
             for c in cases:
@@ -564,7 +568,7 @@ def _write_beyond(out: Path, b: dict, options: ReportOptions, save) -> list[str]
 
     # (c) sensitivities
     which, rows = _sensitivity_rows(grad)
-    with (out / "sensitivities.csv").open("w", newline="") as fh:
+    with open_atomic(out / "sensitivities.csv") as fh:
         w = csv.writer(fh)
         w.writerow(["rank", "parameter", "value", "unit", "p_over_G_dGmin_dp", "dGmin_dp", "dtau_min_dp_s",
                     f"p_over_G_dGcrit_dp_at_{1e3 * grad.delay_s:.0f}ms", "dGcrit_dp"])
@@ -624,7 +628,7 @@ def _write_beyond(out: Path, b: dict, options: ReportOptions, save) -> list[str]
     mc_doc = None
     if mc is not None:
         save(montecarlo_figure(mc), out / "montecarlo_pilots.png", dpi=options.dpi)
-        with (out / "montecarlo_probability.csv").open("w", newline="") as fh:
+        with open_atomic(out / "montecarlo_probability.csv") as fh:
             w = csv.writer(fh)
             w.writerow(["delay_s \\ gain"] + [f"{g:.6g}" for g in mc.gains])
             for d, prow in zip(mc.delays_s, mc.probability):
@@ -715,15 +719,16 @@ def write_report(out: str | Path = "report", params: Params | None = None, optio
     total = 3 + len(study_list) + 3
     all_results = []
     case_cache: dict = {}  # cases shared by several studies (the nominal one) are computed once
-    with _progress(total, not progress) as bar, FigureWriter(options.figure_workers, options.pdf) as writer:
+    with output_run(out, "output folder", "rpcsym report"), _progress(total, not progress) as bar, \
+            FigureWriter(options.figure_workers, options.pdf) as writer:
         save = writer.save
         # modes
         bar.set_postfix_str("modes")
         cmp = modes_comparison(params)
-        (out / "modes.md").write_text(modes_markdown(cmp), encoding="utf-8")
+        write_text_atomic(out / "modes.md", modes_markdown(cmp))
         write_json(out / "modes.json", cmp, indent=1)
         save(_modes_figure(cmp), out / "modes.png", dpi=options.dpi)
-        (out / "parameters.md").write_text(_parameters_markdown(params), encoding="utf-8")
+        write_text_atomic(out / "parameters.md", _parameters_markdown(params))
         bar.update()
 
         # trim
@@ -731,7 +736,7 @@ def write_report(out: str | Path = "report", params: Params | None = None, optio
         sweep = trim_sweep(params)
         nominal_trim = trim(params)
         save(trim_figure(sweep, nominal_trim), out / "trim.png", dpi=options.dpi)
-        with (out / "trim.csv").open("w", newline="") as fh:
+        with open_atomic(out / "trim.csv") as fh:
             w = csv.writer(fh)
             w.writerow(["ct_sigma", "ct", "inflow", "theta0_deg", "beta0_deg", "profile_drag"])
             for i in range(len(sweep["ct_sigma"])):
@@ -777,7 +782,7 @@ def write_report(out: str | Path = "report", params: Params | None = None, optio
         bar.set_postfix_str("summary")
         save(summary_figure(all_results), out / "summary.png", dpi=options.dpi)
         summary_lines[4:4] = ["![overview](summary.png)", ""]
-        (out / "summary.md").write_text("\n".join(summary_lines) + "\n", encoding="utf-8")
+        write_text_atomic(out / "summary.md", "\n".join(summary_lines) + "\n")
         index += ["", "[Sensitivity summary (all studies)](summary.md): ![overview](summary.png)", ""]
         bar.update()
 
@@ -792,6 +797,6 @@ def write_report(out: str | Path = "report", params: Params | None = None, optio
         index += ["", f"Generated by rpcsym in {elapsed:.0f} s "
                       f"({options.n_freq} frequency points per map, {options.n_delays} delays, "
                       f"{options.n_count} x {options.n_count} count map, {options.mc_samples} Monte-Carlo pilots)."]
-        (out / "index.md").write_text("\n".join(index) + "\n", encoding="utf-8")
+        write_text_atomic(out / "index.md", "\n".join(index) + "\n")
         bar.update()
     return out / "index.md"

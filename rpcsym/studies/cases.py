@@ -51,6 +51,7 @@ from typing import Any, Mapping, Sequence
 import numpy as np
 
 from rpcsym.core.jsonio import dumps
+from rpcsym.core.outputs import open_atomic, write_text_atomic
 from rpcsym.parameters import atmosphere
 from rpcsym.parameters.values import Params, bo105
 
@@ -359,7 +360,7 @@ class StudyResult:
         """JSON text of the study (and written to ``path`` if given); compact when it holds the curves."""
         text = dumps(self.to_dict(curves), indent=1, compact=curves)
         if path is not None:
-            Path(path).write_text(text + "\n", encoding="utf-8")
+            write_text_atomic(path, text + "\n")
         return text
 
     def write_csv(self, folder: str | Path) -> list[Path]:
@@ -367,14 +368,14 @@ class StudyResult:
         folder = Path(folder)
         paths = []
         p = folder / f"{self.name}_critical_gain.csv"
-        with p.open("w", newline="") as fh:
+        with open_atomic(p) as fh:
             w = csv.writer(fh)
             w.writerow(["delay_s"] + [r.label + " G_crit" for r in self.results])
             for i, tau in enumerate(self.nominal.delays_s):
                 w.writerow([f"{tau:.6g}"] + [f"{r.critical_gain[i]:.8g}" for r in self.results])
         paths.append(p)
         p = folder / f"{self.name}_bode.csv"
-        with p.open("w", newline="") as fh:
+        with open_atomic(p) as fh:
             w = csv.writer(fh)
             w.writerow(["case", "f_hz", "magnitude_db", "phase_deg"])
             for r in self.results:
@@ -382,7 +383,7 @@ class StudyResult:
                     w.writerow([r.label, f"{f:.10g}", f"{m:.8g}", f"{ph:.8g}"])
         paths.append(p)
         p = folder / f"{self.name}_branches.csv"
-        with p.open("w", newline="") as fh:
+        with open_atomic(p) as fh:
             w = csv.writer(fh)
             w.writerow(["case", "branch", "delay_s", "gain", "freq_hz"])
             for r in self.results:
