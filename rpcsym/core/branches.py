@@ -32,6 +32,33 @@ N_PEAKS = 5
 #: Up to this many delays the crossings are bracketed one delay at a time on the whole grid; above, by a sorted
 #: search of the delays on the (interval, branch) pairs (the same brackets; cheaper for many delays).
 FEW_DELAYS = 8
+#: Largest number of entries of one piece of brackets (and of one block of grid rows): bounds the memory of the
+#: crossings whatever the delays, the frequency range and the number of cases (about 100 bytes per entry).
+PIECE = 1 << 19
+
+
+def _ranks(n_each):
+    """``0, 1, ..., n-1`` for each ``n`` of ``n_each``, concatenated."""
+    n_each = np.asarray(n_each, dtype=np.int64)
+    return np.arange(int(n_each.sum()), dtype=np.int64) - np.repeat(np.cumsum(n_each) - n_each, n_each)
+
+
+def _pieces_of(sizes, budget: int | None = None):
+    """``(lo, hi)`` index ranges of ``sizes`` whose sums stay within ``budget`` (default :data:`PIECE`; one item
+    larger than the budget is a piece alone)."""
+    budget = PIECE if budget is None else budget
+    sizes = np.asarray(sizes, dtype=np.int64)
+    if sizes.size == 0:
+        return []
+    total = np.cumsum(sizes)
+    bounds, lo = [], 0
+    while lo < sizes.size:
+        base = total[lo - 1] if lo else 0
+        hi = int(np.searchsorted(total, base + budget, side="right"))
+        hi = max(hi, lo + 1)
+        bounds.append((lo, hi))
+        lo = hi
+    return bounds
 
 
 class BranchGrid:
@@ -122,121 +149,168 @@ class BranchGrid:
         -----
         Grid interval ``[w_i, w_i+1]`` holds a crossing of integer ``m`` of ``g = (phi - pi - tau w)/2 pi`` (branch
         ``k = -m``) exactly when ``tau`` lies in the half-open interval between ``tau_m(w_i)`` and ``tau_m(w_i+1)``,
-        ``tau_m(w) = (phi(w) - pi - 2 pi m)/w``: the brackets are found by a sorted search of the delays on the
-        (interval, branch) pairs, so the cost grows with the grid and the crossings, not with grid x delays.
+        ``tau_m(w) = (phi(w) - pi - 2 pi m)/w``. The brackets are found one delay at a time on the grid (cost
+        ``d x N``) or, when that is dearer, by a sorted search of the delays on the (interval, branch) pairs
+        (cost the number of pairs, ``~ (tau_max - tau_min) x sum f``). Memory is bounded: the brackets are made
+        in pieces of at most :data:`PIECE` entries (blocks of cases, delays, pairs), and with ``prune`` each
+        piece keeps only the brackets that can still hold a critical gain.
         """
         taus = np.asarray(taus, dtype=float).reshape(-1)
         d = taus.size
         order = np.argsort(taus, kind="stable")
         ts = taus[order]
-        br = self._floor_brackets(ts)
-        tg = self._tangential(ts)
-        cat = [np.concatenate([u, v]) for u, v in zip(br, tg)] if tg is not None else br
-        case, js, a, b, ref, m, fa, fb, glo, ghi = cat
-        j = order[js]
-        pair = case * d + j
-        if prune is not None and pair.size:
-            upper = np.full(self.cases * d, np.inf)
-            np.minimum.at(upper, pair, ghi)
-            keep = glo <= prune * upper[pair]
+        upper = np.full(self.cases * d, np.inf) if prune is not None else None
+        parts = []
+        for piece in self._pieces(ts):
+            case, js = piece[0], piece[1]
+            j = order[js]
+            piece = (case, j) + tuple(piece[2:])
+            if upper is not None and case.size:
+                pair = case * d + j
+                np.minimum.at(upper, pair, piece[9])
+                keep = piece[8] <= prune * upper[pair]  # a superset of the final choice (upper only falls)
+                piece = tuple(v[keep] for v in piece)
+            parts.append(piece)
+        if parts:
+            case, j, a, b, ref, m, fa, fb, glo, ghi = (np.concatenate(v) for v in zip(*parts))
+        else:
+            case, j, ref = (np.zeros(0, dtype=np.int64) for _ in range(3))
+            a, b, m, fa, fb, glo, ghi = (np.zeros(0) for _ in range(7))
+        if upper is not None and case.size:
+            keep = glo <= prune * upper[case * d + j]
             case, j, a, b, ref, m, fa, fb = (v[keep] for v in (case, j, a, b, ref, m, fa, fb))
         x = self._solve(case, taus[j], a, b, ref, m, fa, fb)
-        H = self.evaluate(x, case, 0)[0]
-        return case, j, x, 1.0 / np.abs(H), -m
+        H = self.evaluate(x, case, 0)[0] if case.size else np.zeros(0, dtype=complex)
+        with np.errstate(divide="ignore"):
+            return case, j, x, 1.0 / np.abs(H), -m
 
-    def _floor_brackets(self, ts):
-        """Brackets where the floor of ``g`` changes between grid neighbours, for the sorted delays ``ts``.
+    # --- the brackets, in pieces of bounded size ----------------------------------------------------
+    def _pieces(self, ts):
+        """Every bracket (floors and tangential pairs) for the sorted delays ``ts``, as tuples ``(case, js, a, b,
+        ref, m, fa, fb, glo, ghi)`` of at most about :data:`PIECE` entries (``js`` indexes ``ts``)."""
+        nc, N = self.omega.shape
+        block = max(1, PIECE // max(N, 1))
+        for r0 in range(0, nc, block):
+            rows = np.arange(r0, min(nc, r0 + block))
+            c = (self.phase[rows] - np.pi) / _TWO_PI
+            wn = self.omega[rows] / _TWO_PI
+            if ts.size > FEW_DELAYS:
+                count, m_lo = self._pair_counts(rows, ts, c, wn)
+                if count.sum() <= ts.size * count.size:  # the sorted search is cheaper than one pass per delay
+                    yield from self._sorted_search(rows, ts, c, wn, count, m_lo)
+                    yield from self._tangential(rows, ts, np.arange(ts.size))
+                    continue
+            for j, t in enumerate(ts):
+                yield from self._floors_at(float(t), j, rows, c, wn)
+                yield from self._tangential(rows, ts[j:j + 1], np.array([j]))
 
-        Few delays: the floors of ``g`` on the grid, one delay at a time; many: the sorted search on the
-        (interval, branch) pairs (the same brackets, see :meth:`crossings`).
-        """
-        w, c = self.omega, (self.phase - np.pi) / _TWO_PI
-        wn = w / _TWO_PI
-        if ts.size <= FEW_DELAYS:
-            parts = [self._floors_at(float(t), j, c, wn) for j, t in enumerate(ts)]
-            return [np.concatenate([p[q] for p in parts]) for q in range(10)]
+    def _pair_counts(self, rows, ts, c, wn):
+        """Number of integers ``m`` with ``tau_m`` in ``[ts[0], ts[-1]]`` at one end of every interval (rows
+        ``rows``; ``g`` decreasing in tau), and the lowest one."""
         t0, t1 = ts[0], ts[-1]
         ca, cb, wa, wb = c[:, :-1], c[:, 1:], wn[:, :-1], wn[:, 1:]
-        # integers m with tau_m in [t0, t1] at one end of the interval, at least (g decreasing in tau)
         m_lo = np.ceil(np.minimum(ca - t1 * wa, cb - t1 * wb))
         m_hi = np.floor(np.maximum(ca - t0 * wa, cb - t0 * wb))
-        count = np.where(self.distinct, np.maximum(m_hi - m_lo + 1, 0), 0).astype(np.int64)
-        r, i = np.nonzero(count)
-        n_each = count[r, i]
-        rr, ii = np.repeat(r, n_each), np.repeat(i, n_each)
-        offset = np.arange(rr.size) - np.repeat(np.cumsum(n_each) - n_each, n_each)
-        m = np.repeat(m_lo[r, i], n_each) + offset
-        ta = (c[rr, ii] - m) / wn[rr, ii]
-        tb = (c[rr, ii + 1] - m) / wn[rr, ii + 1]
-        first = np.searchsorted(ts, np.minimum(ta, tb), side="right")
-        last = np.searchsorted(ts, np.maximum(ta, tb), side="right")
-        k_each = np.maximum(last - first, 0)
-        sel = np.flatnonzero(k_each)
-        k_each = k_each[sel]
-        rr, ii, m, first = (np.repeat(v[sel], k_each) for v in (rr, ii, m, first))
-        js = first + np.arange(rr.size) - np.repeat(np.cumsum(k_each) - k_each, k_each)
-        tau = ts[js]
-        g = self.gain
-        ga, gb = g[rr, ii], g[rr, ii + 1]
-        return (rr, js, w[rr, ii], w[rr, ii + 1], ii, m, _TWO_PI * (c[rr, ii] - tau * wn[rr, ii] - m),
-                _TWO_PI * (c[rr, ii + 1] - tau * wn[rr, ii + 1] - m), np.minimum(ga, gb), np.maximum(ga, gb))
+        count = np.where(self.distinct[rows], np.maximum(m_hi - m_lo + 1, 0), 0).astype(np.int64)
+        return count, m_lo
 
-    def _floors_at(self, tau: float, j: int, c, wn):
-        """Brackets of one delay: where ``floor(c - tau wn)`` changes between grid neighbours."""
-        w = self.omega
+    def _sorted_search(self, rows, ts, c, wn, count, m_lo):
+        """Brackets of many delays by a sorted search on the (interval, branch) pairs, in pieces."""
+        w, g = self.omega[rows], self.gain[rows]
+        r, i = np.nonzero(count)
+        n_pairs = count[r, i]
+        for lo, hi in _pieces_of(n_pairs):
+            rr, ii, n_each = r[lo:hi], i[lo:hi], n_pairs[lo:hi]
+            rr, ii = np.repeat(rr, n_each), np.repeat(ii, n_each)
+            m = np.repeat(m_lo[r[lo:hi], i[lo:hi]], n_each) + _ranks(n_each)
+            ta = (c[rr, ii] - m) / wn[rr, ii]
+            tb = (c[rr, ii + 1] - m) / wn[rr, ii + 1]
+            first = np.searchsorted(ts, np.minimum(ta, tb), side="right")
+            last = np.searchsorted(ts, np.maximum(ta, tb), side="right")
+            del ta, tb
+            k_all = np.maximum(last - first, 0)
+            sel = np.flatnonzero(k_all)
+            for lo2, hi2 in _pieces_of(k_all[sel]):
+                s2 = sel[lo2:hi2]
+                k_each = k_all[s2]
+                r2, i2, m2, f2 = (np.repeat(v[s2], k_each) for v in (rr, ii, m, first))
+                js = f2 + _ranks(k_each)
+                tau = ts[js]
+                ga, gb = g[r2, i2], g[r2, i2 + 1]
+                yield (rows[r2], js, w[r2, i2], w[r2, i2 + 1], i2, m2,
+                       _TWO_PI * (c[r2, i2] - tau * wn[r2, i2] - m2),
+                       _TWO_PI * (c[r2, i2 + 1] - tau * wn[r2, i2 + 1] - m2), np.minimum(ga, gb), np.maximum(ga, gb))
+
+    def _floors_at(self, tau: float, j: int, rows, c, wn):
+        """Brackets of one delay (rows ``rows``): where ``floor(c - tau wn)`` changes between grid neighbours,
+        in pieces."""
+        w, g = self.omega[rows], self.gain[rows]
         graw = c - tau * wn
         f = np.floor(graw)
-        r, i = np.nonzero((f[:, 1:] != f[:, :-1]) & self.distinct)
-        ga, gb = f[r, i], f[r, i + 1]
-        n_each = np.abs(gb - ga).astype(np.int64)
-        if n_each.size and n_each.max() > 1:
-            lo = np.minimum(ga, gb)
-            r, i = np.repeat(r, n_each), np.repeat(i, n_each)
-            m = np.repeat(lo, n_each) + 1 + np.arange(r.size) - np.repeat(np.cumsum(n_each) - n_each, n_each)
-        else:
-            m = np.minimum(ga, gb) + 1
-        g = self.gain
-        ga, gb = g[r, i], g[r, i + 1]
-        return (r, np.full(r.size, j), w[r, i], w[r, i + 1], i, m, _TWO_PI * (graw[r, i] - m),
-                _TWO_PI * (graw[r, i + 1] - m), np.minimum(ga, gb), np.maximum(ga, gb))
+        r, i = np.nonzero((f[:, 1:] != f[:, :-1]) & self.distinct[rows])
+        fa, fb = f[r, i], f[r, i + 1]
+        n_all = np.abs(fb - fa).astype(np.int64)
+        del f
+        for lo, hi in _pieces_of(n_all):
+            rr, ii, n_each = r[lo:hi], i[lo:hi], n_all[lo:hi]
+            low = np.minimum(fa[lo:hi], fb[lo:hi])
+            if n_each.size and n_each.max() > 1:
+                rr, ii = np.repeat(rr, n_each), np.repeat(ii, n_each)
+                m = np.repeat(low, n_each) + 1 + _ranks(n_each)
+            else:
+                m = low + 1
+            ga, gb = g[rr, ii], g[rr, ii + 1]
+            yield (rows[rr], np.full(rr.size, j), w[rr, ii], w[rr, ii + 1], ii, m, _TWO_PI * (graw[rr, ii] - m),
+                   _TWO_PI * (graw[rr, ii + 1] - m), np.minimum(ga, gb), np.maximum(ga, gb))
 
-    def _tangential(self, ts):
+    def _tangential(self, rows, ts, jmap):
         """Pairs of crossings inside the two grid intervals around a local extremum of ``g = c - tau wn``
-        whose floor does not change on either side, but whose true extremum passes an integer.
+        whose floor does not change on either side, but whose true extremum passes an integer (cases ``rows``,
+        sorted delays ``ts``, reported as delay indices ``jmap``), in pieces.
 
         ``g`` has a local extremum at grid point i exactly when ``tau`` lies strictly between the slopes
         ``dc/dwn`` of the intervals on either side of i (the slopes do not depend on the delay, so the
         candidates are found by a sorted search of the delays)."""
         w = self.omega
         if w.shape[1] < 3:
-            return None
-        c, wn = (self.phase - np.pi) / _TWO_PI, w / _TWO_PI
+            return
         if self._slopes is None:
-            dwn = np.diff(wn, axis=1)
+            wn_all = w / _TWO_PI
+            dwn = np.diff(wn_all, axis=1)
             with np.errstate(divide="ignore", invalid="ignore"):
-                slope = np.diff(c, axis=1) / dwn
+                slope = np.diff((self.phase - np.pi) / _TWO_PI, axis=1) / dwn
             okw = (dwn[:, :-1] > 0) & (dwn[:, 1:] > 0)
             self._slopes = (np.where(okw, np.minimum(slope[:, :-1], slope[:, 1:]), np.inf),
                             np.where(okw, np.maximum(slope[:, :-1], slope[:, 1:]), -np.inf))
-        lo, hi = self._slopes
-        if ts.size <= FEW_DELAYS:
-            found = [np.nonzero((lo < t) & (t < hi)) for t in ts]
-            r = np.concatenate([f[0] for f in found])
-            i = np.concatenate([f[1] for f in found]) + 1
-            js = np.repeat(np.arange(ts.size), [f[0].size for f in found])
+        lo_s, hi_s = self._slopes[0][rows], self._slopes[1][rows]
+        if ts.size == 1:
+            r, i = np.nonzero((lo_s < ts[0]) & (ts[0] < hi_s))
+            pieces = [(r, i + 1, np.zeros(r.size, dtype=np.int64))]
         else:
-            first = np.searchsorted(ts, lo, side="right")
-            last = np.searchsorted(ts, hi, side="left")
+            first = np.searchsorted(ts, lo_s, side="right")
+            last = np.searchsorted(ts, hi_s, side="left")
             count = np.maximum(last - first, 0)
-            r, i = np.nonzero(count)
-            n_each = count[r, i]
-            js = (np.repeat(first[r, i], n_each) + np.arange(n_each.sum())
-                  - np.repeat(np.cumsum(n_each) - n_each, n_each))
-            r, i = np.repeat(r, n_each), np.repeat(i + 1, n_each)
+            r0, i0 = np.nonzero(count)
+            n_all = count[r0, i0]
+            pieces = ((np.repeat(r0[a:b], n_all[a:b]), np.repeat(i0[a:b] + 1, n_all[a:b]),
+                       np.repeat(first[r0[a:b], i0[a:b]], n_all[a:b]) + _ranks(n_all[a:b]))
+                      for a, b in _pieces_of(n_all))
+        for r, i, js in pieces:
+            out = self._tangential_pairs(rows[r], i, js, ts)
+            if out is not None:
+                yield (out[0], jmap[out[1]]) + out[2:]
+
+    def _tangential_pairs(self, r, i, js, ts):
+        """The tangential brackets of the candidates (case ``r``, grid point ``i``, delay ``ts[js]``)."""
+        w = self.omega
         if r.size == 0:
             return None
         tau = ts[js]
-        y0, y1, y2 = (c[r, i + o] - tau * wn[r, i + o] for o in (-1, 0, 1))
+
+        def g_at(r, i, tau):  # g = c - tau wn at grid points (r, i)
+            return (self.phase[r, i] - np.pi) / _TWO_PI - tau * w[r, i] / _TWO_PI
+
+        y0, y1, y2 = (g_at(r, i + o, tau) for o in (-1, 0, 1))
         f0, f1, f2 = np.floor(y0), np.floor(y1), np.floor(y2)
         keep = (f0 == f1) & (f1 == f2)
         is_max = y1 > y0
@@ -259,8 +333,8 @@ class BranchGrid:
         if r.size == 0:
             return None
         Fe = _TWO_PI * (peak - target)
-        Fa = _TWO_PI * (c[r, i - 1] - tau * wn[r, i - 1] - target)
-        Fb = _TWO_PI * (c[r, i + 1] - tau * wn[r, i + 1] - target)
+        Fa = _TWO_PI * (g_at(r, i - 1, tau) - target)
+        Fb = _TWO_PI * (g_at(r, i + 1, tau) - target)
         g = self.gain
         three = np.stack([g[r, i - 1], g[r, i], g[r, i + 1]])
         two = lambda v: np.concatenate([v, v])  # noqa: E731
