@@ -21,7 +21,8 @@ from rpcsym.core.checks import positive_finite as _positive_finite
 from rpcsym.core.limits import DELAY_MAX_S, check_branch_points, check_delays, check_real
 from rpcsym.core.branches import BranchGrid
 from rpcsym.core.modal import modal_form, modal_response
-from rpcsym.core.grids import DEFAULT_F_MIN_HZ, extended_log_grid, lower_edge, poles_and_zeros
+from rpcsym.core.grids import (DEFAULT_F_MAX_HZ, DEFAULT_F_MIN_HZ, EXTENSION_DENSITY, extended_log_grid, lower_edge,
+                               poles_and_zeros, upper_edge)
 
 __all__ = ["StabilityMap", "MapPoint", "CriticalGain", "stability_map", "system_grid_hz", "DEFAULT_DELAY_RANGE_S"]
 
@@ -455,22 +456,43 @@ class StabilityMap:
         return ax
 
 
-def system_grid_hz(loop, f_min_hz: float | None, f_max_hz: float, n: int) -> np.ndarray:
-    """The map's log grid (Hz): ``n`` points from ``f_min_hz`` to ``f_max_hz``; with ``f_min_hz=None`` from
-    0.1 Hz, extended at the same density down to a decade below the slowest pole or zero of the loop
-    (:func:`rpcsym.core.grids.lower_edge`; loops without ``state_space()`` start at 0.1 Hz)."""
-    if f_min_hz is not None:
-        return frequency_grid(f_min_hz, f_max_hz, n)
-    base = frequency_grid(DEFAULT_F_MIN_HZ, f_max_hz, n)
+def system_grid_hz(loop, f_min_hz: float | None, f_max_hz: float | None, n: int) -> np.ndarray:
+    """The map's log grid (Hz): ``n`` points from ``f_min_hz`` to ``f_max_hz``.
+
+    With ``f_min_hz=None`` from 0.1 Hz, extended at the same density down to a decade below the slowest pole
+    or zero of the loop (:func:`rpcsym.core.grids.lower_edge`). With ``f_max_hz=None`` up to 20 Hz, extended
+    (at the density of the lower extension) up to 3 x the fastest pole when ``|H_nom|`` rises anywhere above
+    20 Hz (:func:`rpcsym.core.grids.upper_edge`: a peak above the grid, whose crossings can be critical); with
+    an explicit ``f_max_hz`` such a peak gives a warning. Loops without ``state_space()`` keep the range.
+    """
+    explicit_top = f_max_hz is not None
+    f_max = float(f_max_hz) if explicit_top else DEFAULT_F_MAX_HZ
+    base = frequency_grid(DEFAULT_F_MIN_HZ if f_min_hz is None else f_min_hz, f_max, n)
     ss = getattr(loop, "state_space", None)
     if not callable(ss):
         return base
     poles, zeros = poles_and_zeros(*ss())
-    w_lo = float(lower_edge(np.concatenate([poles, zeros])[None, :], _TWO_PI * DEFAULT_F_MIN_HZ)[0])
-    return extended_log_grid(w_lo, _TWO_PI * base[0], _TWO_PI * base[-1], base.size) / _TWO_PI
+    w = _TWO_PI * base
+    if f_min_hz is None:
+        w_lo = float(lower_edge(np.concatenate([poles, zeros])[None, :], _TWO_PI * DEFAULT_F_MIN_HZ)[0])
+        w = extended_log_grid(w_lo, w[0], w[-1], base.size)
+    from rpcsym.core.limits import F_MAX_HZ
+
+    w_top, w_peak, peak = upper_edge(poles, w[-1], lambda x: loop.response(1j * x), _TWO_PI * F_MAX_HZ)
+    if w_top > w[-1]:
+        if explicit_top:
+            warnings.warn(f"stability_map: |H_nom| rises above f_max_hz = {f_max:g} Hz (to {peak:.3g} at "
+                          f"{w_peak / _TWO_PI:.4g} Hz, above {abs(loop.response(1j * w[-1])):.3g} at the edge): "
+                          f"crossings there are outside the map and may be critical; raise f_max_hz (or leave it "
+                          f"None: chosen from the system)", RuntimeWarning, stacklevel=3)
+        else:
+            m = max(2, math.ceil(EXTENSION_DENSITY * (base.size - 1) * math.log(w_top / w[-1])
+                                 / math.log(_TWO_PI * f_max / (_TWO_PI * base[0]))))
+            w = np.concatenate([w, np.geomspace(w[-1], w_top, m + 1)[1:]])
+    return w / _TWO_PI
 
 
-def stability_map(loop, f_min_hz: float | None = None, f_max_hz: float = 20.0, n: int = 4000,
+def stability_map(loop, f_min_hz: float | None = None, f_max_hz: float | None = None, n: int = 4000,
                   tau_max_s: float = 1.0, refine: bool = True) -> StabilityMap:
     """The stability map of a loop on ``n`` log-spaced frequencies (refined where ``H_nom`` changes fast).
 
@@ -480,7 +502,9 @@ def stability_map(loop, f_min_hz: float | None = None, f_max_hz: float = 20.0, n
     f_min_hz, f_max_hz : float
         Frequency range (Hz), ``0 < f_min_hz < f_max_hz``. ``f_min_hz=None`` (default): chosen from the system,
         0.1 Hz or a decade below the slowest pole or zero of the loop if that is lower (so that no crossing of
-        the physical band is missed; :func:`system_grid_hz`).
+        the physical band is missed; :func:`system_grid_hz`). ``f_max_hz=None`` (default): 20 Hz, or up to 3 x the
+        fastest pole where ``|H_nom|`` rises above 20 Hz (a peak above the band; an explicit ``f_max_hz`` that
+        leaves such a peak out gives a warning).
     n : int
         Number of log-spaced frequencies from ``max(f_min_hz, 0.1 Hz)`` to ``f_max_hz``, >= 2 (the extension
         below 0.1 Hz has the same density).

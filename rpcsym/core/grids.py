@@ -11,13 +11,18 @@ import math
 
 import numpy as np
 
-__all__ = ["DEFAULT_F_MIN_HZ", "BELOW_SLOWEST", "lower_edge", "extended_log_grid", "extension_points", "poles_and_zeros",
+__all__ = ["DEFAULT_F_MIN_HZ", "DEFAULT_F_MAX_HZ", "BELOW_SLOWEST", "ABOVE_FASTEST", "lower_edge", "upper_edge", "extended_log_grid", "extension_points", "poles_and_zeros",
            "cluster_points"]
 
 #: Lowest frequency of the map when the system needs no lower one (Hz).
 DEFAULT_F_MIN_HZ = 0.1
 #: The grid reaches this fraction of the slowest non-zero pole or zero magnitude.
 BELOW_SLOWEST = 0.1
+#: Highest frequency of the map when the system needs no higher one (Hz).
+DEFAULT_F_MAX_HZ = 20.0
+#: Above the grid, ``|H|`` is probed up to this multiple of the fastest pole magnitude (beyond the fastest pole
+#: a proper ``H`` only falls: the slope is (zeros - poles below) x 20 dB/decade <= 0).
+ABOVE_FASTEST = 3.0
 
 
 def lower_edge(features, w_min: float, factor: float = BELOW_SLOWEST) -> np.ndarray:
@@ -38,6 +43,33 @@ def lower_edge(features, w_min: float, factor: float = BELOW_SLOWEST) -> np.ndar
     scale = np.maximum(1.0, np.nanmax(np.where(np.isnan(mag), -np.inf, mag), axis=1, initial=1.0))
     slow = np.where(mag > 1e-6 * scale[:, None], mag, np.inf).min(axis=1, initial=np.inf)
     return np.minimum(w_min, factor * slow)
+
+
+def upper_edge(poles, w_max: float, magnitude, w_cap: float, factor: float = ABOVE_FASTEST,
+               n_probe: int = 64) -> tuple[float, float, float]:
+    """How far above ``w_max`` (rad/s) the grid must reach: ``(w_top, w_peak, peak)``.
+
+    ``|H|`` is probed (``magnitude(w)``) on ``n_probe`` log-spaced frequencies from ``w_max`` to
+    ``min(w_cap, factor * max |pole|)`` and at the frequencies ``Im p`` of the poles in that range (where a
+    lightly damped peak sits). If it rises anywhere above its value at ``w_max`` (a peak above the grid, where a
+    crossing can have a lower gain than any below), ``w_top`` is the end of the probed range and ``w_peak``,
+    ``peak`` the highest probe; else ``w_top = w_max`` (nothing above the grid needs it).
+    """
+    p = np.asarray(poles, dtype=complex).reshape(-1)
+    mag = np.abs(p[np.isfinite(p)])
+    top = min(float(w_cap), factor * float(mag.max(initial=0.0)))
+    if not top > w_max:
+        return float(w_max), float("nan"), float("nan")
+    im = np.abs(p.imag[np.isfinite(p)])
+    probe = np.unique(np.concatenate([np.geomspace(w_max, top, n_probe), im[(im > w_max) & (im < top)]]))
+    with np.errstate(all="ignore"):
+        m = np.abs(np.asarray(magnitude(probe)))
+    if not (m.size > 1 and np.all(np.isfinite(m))):
+        return float(w_max), float("nan"), float("nan")
+    k = int(np.argmax(m[1:])) + 1
+    if m[k] <= m[0] * (1.0 + 1e-9):
+        return float(w_max), float("nan"), float("nan")
+    return float(top), float(probe[k]), float(m[k])
 
 
 #: Density of the extension below ``w_min`` relative to the base grid (the map refines where the response

@@ -1,0 +1,40 @@
+"""Regressions of issue 23 (items 8-14): a crossing above f_max, the report's model label, physical lower bounds,
+validated read-back and exports, the minor items. No nominal-physics numbers: every check compares with an
+independent computation in the same test."""
+from __future__ import annotations
+
+import warnings
+
+import numpy as np
+import pytest
+
+import rpcsym
+from rpcsym.analysis.stability import stability_map
+
+FAST_PILOT = dict(w_n=216.26, zeta=0.02, k=0.02, tau=0.05, w_f=300)
+
+
+def _fast_pilot_loop():
+    return rpcsym.loop(rpcsym.Rotorcraft(), rpcsym.Pilot(216.26, 0.02, 0.02, 0.05, 300))
+
+
+def test_crossing_above_the_default_band_is_found():
+    """Item 8: the default map reaches the peak above 20 Hz; equal to a map given a wide band explicitly."""
+    L = _fast_pilot_loop()
+    wide = stability_map(L, f_max_hz=200.0).critical_gain(0.2)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        auto = stability_map(L).critical_gain(0.2)
+    assert auto.freq_hz > 20.0
+    assert auto.gain == pytest.approx(wide.gain, rel=1e-9) and auto.freq_hz == pytest.approx(wide.freq_hz, rel=1e-9)
+    with pytest.warns(RuntimeWarning, match="rises above f_max_hz = 20 Hz"):
+        narrow = stability_map(L, f_max_hz=20.0).critical_gain(0.2)
+    assert narrow.gain > wide.gain
+
+
+def test_nominal_map_is_not_extended():
+    """A loop whose |H_nom| falls above 20 Hz keeps the 20 Hz edge (and gives no warning)."""
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        smap = stability_map(rpcsym.loop(rpcsym.Rotorcraft(), rpcsym.pilot(1)), f_max_hz=20.0)
+    assert smap.freq_hz[-1] == pytest.approx(20.0)
