@@ -38,3 +38,21 @@ def test_nominal_map_is_not_extended():
         warnings.simplefilter("error")
         smap = stability_map(rpcsym.loop(rpcsym.Rotorcraft(), rpcsym.pilot(1)), f_max_hz=20.0)
     assert smap.freq_hz[-1] == pytest.approx(20.0)
+
+
+def test_report_labels_the_model_of_the_studies():
+    """Item 9: ``report --model rigid`` said "statically residualized (Table 3 model) for all studies"."""
+    import inspect
+
+    from rpcsym.model.catalog import model_info
+    from rpcsym.presentation import report
+
+    cmp = report.modes_comparison()
+    for model, other in (("rigid", "residualized"), ("residualized", "rigid")):
+        text = report.modes_markdown(cmp, model)
+        sections = {s.split("\n", 1)[0]: s for s in text.split("## ")[1:]}
+        (mine,) = [t for t in sections if "the model of all studies" in t]
+        assert f"({model})" in mine and ("Table 2" in mine) == (model == "rigid")
+        assert report._model_description(model)[1:] in model_info(model).description
+    source = inspect.getsource(report.write_report)
+    assert "statically residualized" not in source and "_model_description(options.model)" in source

@@ -275,13 +275,22 @@ def _fmt(x, spec: str, scale: float = 1.0) -> str:
     return "-" if x is None or not math.isfinite(x) else format(scale * x, spec)
 
 
-def modes_markdown(cmp: dict) -> str:
-    """The modes comparison as Markdown tables."""
+def _model_description(model: str) -> str:
+    """The catalog's description of ``model`` (``rpcsym models``), first letter lower-case."""
+    from rpcsym.model.catalog import model_info
+
+    text = model_info(model).description.strip().rstrip(".") or "a generated model"
+    return text[:1].lower() + text[1:]
+
+
+def modes_markdown(cmp: dict, model: str = "residualized") -> str:
+    """The modes comparison as Markdown tables (``model``: the model of the studies, named in its title)."""
     lines = ["# Modes of the 6-DOF model beside the paper's Tables 2 and 3", "",
              "Eigenvalues in rad/s, frequency (imaginary part / 2 pi) in Hz, damping in % of critical. "
              "Hover, sea level standard, nominal BO105 parameters (see parameters.md).", ""]
     for key, title in (("rigid", "Rigid control chain (Table 2)"),
-                       ("residualized", "Statically residualized blade pitch (Table 3, the model of all studies)")):
+                       ("residualized", "Statically residualized blade pitch (Table 3)")):
+        title += f", the model of all studies ({model})" if key == model else ""
         lines += [f"## {title}", "",
                   "| mode | ours: eigenvalue | Hz | damping % | paper: eigenvalue | Hz | damping % | "
                   "d Hz | d damping (points) |",
@@ -708,9 +717,8 @@ def write_report(out: str | Path = "report", params: Params | None = None, optio
     out = check_output_folder(out)
 
     index: list[str] = ["# rpcsym report: BO105 roll/lateral rotorcraft-pilot coupling", "",
-                        "Hover, sea level standard, pilot 1 unless stated. Model: 6-DOF air resonance "
-                        "(cyclic flap, cyclic lag, airframe roll and pitch), blade pitch statically residualized "
-                        "(Table 3 model) for all studies. Gains G_Y are multiples of the nominal loop (gearing "
+                        "Hover, sea level standard, pilot 1 unless stated. Model of all studies: "
+                        f"`{options.model}`, {_model_description(options.model)}. Gains G_Y are multiples of the nominal loop (gearing "
                         "G_1C); delays tau_Y in s; the loop is unstable above the stability boundary.", ""]
     summary_lines: list[str] = ["# Sensitivity summary", "",
                                 "Per study, the minimum of the stability boundary (critical gain G_Y and its "
@@ -725,7 +733,7 @@ def write_report(out: str | Path = "report", params: Params | None = None, optio
         # modes
         bar.set_postfix_str("modes")
         cmp = modes_comparison(params)
-        write_text_atomic(out / "modes.md", modes_markdown(cmp))
+        write_text_atomic(out / "modes.md", modes_markdown(cmp, options.model))
         write_json(out / "modes.json", cmp, indent=1)
         save(_modes_figure(cmp), out / "modes.png", dpi=options.dpi)
         write_text_atomic(out / "parameters.md", _parameters_markdown(params))
