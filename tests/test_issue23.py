@@ -56,3 +56,36 @@ def test_report_labels_the_model_of_the_studies():
         assert report._model_description(model)[1:] in model_info(model).description
     source = inspect.getsource(report.write_report)
     assert "statically residualized" not in source and "_model_description(options.model)" in source
+
+
+def _cli(capsys, *argv):
+    from rpcsym.cli.main import main
+
+    try:
+        rc = main([str(a) for a in argv])
+    except SystemExit as exc:
+        rc = exc.code
+    out, err = capsys.readouterr()
+    return rc, out, err
+
+
+def _model_using(name):
+    from rpcsym.model.catalog import available_models, model_module
+
+    return next((m for m in available_models() if name in model_module(m).PARAMETERS), "residualized")
+
+
+from rpcsym.parameters.registry import SPECS as _SPECS  # noqa: E402
+
+POSITIVE = [s for s in _SPECS if s.lower is not None and s.lower > 0 and not s.integer]
+
+
+@pytest.mark.parametrize("spec", POSITIVE, ids=[s.name for s in POSITIVE])
+def test_physical_lower_bounds_refuse_tiny_values_in_one_line(capsys, spec):
+    """Item 10: ``--set omega=1e-300`` (also the flexure frequencies) was a ZeroDivisionError."""
+    model = _model_using(spec.name)
+    rc, _, err = _cli(capsys, "modes", "--model", model, "--set", f"{spec.name}=1e-300")
+    assert rc == 2 and err.count("\n") == 1 and "Traceback" not in err and spec.name in err, err
+    assert spec.range_text() in err
+    rc, _, err = _cli(capsys, "modes", "--model", model, "--set", f"{spec.name}={spec.lower!r}", "--json")
+    assert "Traceback" not in err and (rc == 0 or (rc == 2 and err.count("\n") == 1)), err

@@ -93,19 +93,22 @@ def _s(name, unit, meaning, lower, upper, lower_open=False, upper_open=False, in
 
 # Ranges: what is physically possible for a rotorcraft, generously (the ranges refuse nonsense such as omega = 1e300
 # before any arithmetic; they are not a design envelope: a value far from the BO105 may still be legitimate).
+# A quantity the equations divide by (a speed, a frequency, a mass, an inertia, a length) has a physical lower
+# bound far below any rotorcraft's but far above zero (omega >= 1 rad/s, not 1e-300: refused in one line
+# instead of a ZeroDivisionError or an overflow in the generated code).
 #: Every parameter, in the canonical order used by the generated code (matrix parameters first).
 #: To add a parameter: one entry here (name, unit, meaning, range, role), a value in ``rpcsym/data/bo105.toml``.
 SPECS: tuple[ParameterSpec, ...] = (
     _s("n_blades", "-", "number of blades N_b (>= 3 for the multiblade transform)", 3, 12, integer=True),
-    _s("radius", "m", "rotor radius R", 0.0, 30.0, lower_open=True),
-    _s("omega", "rad/s", "rotor speed Omega", 0.0, 300.0, lower_open=True),
+    _s("radius", "m", "rotor radius R", 0.05, 30.0),
+    _s("omega", "rad/s", "rotor speed Omega", 1.0, 300.0),
     _s("lock_number", "-", "Lock number gamma = rho a c R^4 / I_beta", 0.0, 100.0, enters_trim=True),
     _s("nu_beta", "1/rev", "rotating flap frequency (centre-spring flap, no aerodynamics, zero coning)",
-       0.0, 20.0, lower_open=True, enters_trim=True),
+       0.05, 20.0, enters_trim=True),
     _s("nu_zeta", "1/rev", "rotating lag frequency (no aerodynamics); must stay away from 1/rev",
-       0.0, 5.0, lower_open=True),
-    _s("nu_theta", "1/rev", "rotating blade pitch (torsion + control chain) frequency", 0.0, 1e6,
-       lower_open=True),  # up to 1e6: the rigid-chain limit
+       0.01, 5.0),
+    _s("nu_theta", "1/rev", "rotating blade pitch (torsion + control chain) frequency",
+       0.05, 1e6),  # up to 1e6: the rigid-chain limit
     _s("lag_damping", "-", "lag damper C_b / (I_beta Omega), the added damper", 0.0, 10.0),
     _s("lag_structural_damping", "-", "structural lag damping, fraction of critical of the rotating lag mode",
        0.0, 1.0),
@@ -118,37 +121,35 @@ SPECS: tuple[ParameterSpec, ...] = (
     _s("inflow", "-", "uniform inflow ratio lambda = v_i / (Omega R), positive down through the disc",
        -0.5, 0.5, role="trim_output"),
     _s("ixx", "kg m^2", "airframe roll inertia about the centre of mass (blades excluded, see docs/model.md)",
-       0.0, 1e13, lower_open=True),  # up to 1e13: the clamped-hub (isolated rotor) limit
+       0.01, 1e13),  # up to 1e13: the clamped-hub (isolated rotor) limit
     _s("iyy", "kg m^2", "airframe pitch inertia about the centre of mass (blades excluded, see docs/model.md)",
-       0.0, 1e13, lower_open=True),
+       0.01, 1e13),
     _s("lag_hinge_offset", "-", "equivalent lag hinge offset e_zeta / R", 0.0, 0.5),
-    _s("blade_mass", "kg", "blade mass m_b", 0.0, 2000.0, lower_open=True),
-    _s("blade_flap_inertia", "kg m^2", "blade flap inertia I_beta about the rotor centre", 0.0, 1e6,
-       lower_open=True),
-    _s("blade_pitch_inertia", "kg m^2", "blade feathering inertia I_theta about the pitch axis", 0.0, 1e3,
-       lower_open=True),
-    _s("lift_slope", "1/rad", "blade section lift-curve slope a", 0.0, 10.0, lower_open=True, enters_trim=True),
+    _s("blade_mass", "kg", "blade mass m_b", 0.001, 2000.0),
+    _s("blade_flap_inertia", "kg m^2", "blade flap inertia I_beta about the rotor centre", 1e-06, 1e6),
+    _s("blade_pitch_inertia", "kg m^2", "blade feathering inertia I_theta about the pitch axis", 1e-09, 1e3),
+    _s("lift_slope", "1/rad", "blade section lift-curve slope a", 0.1, 10.0, enters_trim=True),
     _s("profile_drag", "-", "blade section profile drag coefficient c_d", 0.0, 1.0, role="trim_output"),
     _s("twist", "rad", "linear blade twist theta_tw, root to tip (negative: tip nose-down)", -1.0, 1.0,
        enters_trim=True),
     _s("hub_height", "m", "rotor hub height above the airframe centre of mass", -10.0, 10.0),
     # --- parameters that enter the matrices of some declared models only (MODEL_PARAMETERS) ---
     _s("mass", "kg", "helicopter gross mass, blades included (airframe recoil and translation models)",
-       0.0, 1e16, lower_open=True, role="model"),  # up to 1e16: the held-airframe limit
+       0.1, 1e16, role="model"),  # up to 1e16: the held-airframe limit
     _s("flexure_coupling", "-", "structural flap-lag coupling R: share of the root flexibility outboard of "
        "the pitch bearing, rotating with the blade pitch (Ormiston-Hodges)", 0.0, 1.0, role="model"),
     _s("flexure_flap_frequency", "1/rev", "non-rotating flap frequency of the root flexure (flexure springs of "
-       "the flap-lag coupling)", 0.0, 5.0, lower_open=True, role="model"),
+       "the flap-lag coupling)", 0.01, 5.0, role="model"),
     _s("flexure_lag_frequency", "1/rev", "non-rotating lag frequency of the root flexure (flexure springs of "
-       "the flap-lag coupling)", 0.0, 5.0, lower_open=True, role="model"),
+       "the flap-lag coupling)", 0.01, 5.0, role="model"),
     _s("flexure_pitch_offset", "rad", "pitch of the flexure's principal axes at zero collective (built-in); "
        "the flexure pitch is theta0 plus this", -0.5, 0.5, role="model"),
     _s("flap_hinge_offset", "-", "equivalent flap hinge offset e_beta/R of the flap_hinge = offset models "
        "(coincident flap and lag hinges; the blade mass must start inboard of it)", 0.0, 0.5, role="model"),
     # --- parameters that do not enter the matrices ---
     _s("ct_sigma", "-", "blade loading C_T / sigma (drives beta0, theta0, inflow, profile_drag via trim)",
-       0.0, 0.2, lower_open=True, role="trim_input"),
-    _s("solidity", "-", "rotor solidity sigma = N_b c / (pi R)", 0.0, 1.0, lower_open=True, role="trim_input"),
+       0.0001, 0.2, role="trim_input"),
+    _s("solidity", "-", "rotor solidity sigma = N_b c / (pi R)", 0.001, 1.0, role="trim_input"),
     _s("precone", "rad", "hub precone (enters the hover trim only)", -0.2, 0.2, role="trim_input"),
     _s("drag_delta0", "-", "profile drag polar c_d = delta0 + delta2 C_T^2: constant term", 0.0, 1.0,
        role="trim_input"),
