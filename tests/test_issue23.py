@@ -89,3 +89,168 @@ def test_physical_lower_bounds_refuse_tiny_values_in_one_line(capsys, spec):
     assert spec.range_text() in err
     rc, _, err = _cli(capsys, "modes", "--model", model, "--set", f"{spec.name}={spec.lower!r}", "--json")
     assert "Traceback" not in err and (rc == 0 or (rc == 2 and err.count("\n") == 1)), err
+
+
+# --- item 11: validated read-back -------------------------------------------------------------------------
+@pytest.fixture(scope="module")
+def written(tmp_path_factory):
+    """A critical-gain CSV and a simulation JSON/CSV written by rpcsym, and the objects they came from."""
+    from rpcsym.analysis.simulation import simulate
+
+    d = tmp_path_factory.mktemp("readback")
+    L = rpcsym.loop(rpcsym.Rotorcraft(), rpcsym.pilot(1))
+    crit = stability_map(L).critical_gain(np.array([0.0, 0.1, 0.3]))
+    crit.to_csv(d / "crit.csv")
+    sim = simulate(L, 1.0, 0.1, t_end=0.5)
+    sim.to_json(d / "sim.json")
+    sim.to_csv(d / "sim.csv")
+    return d, crit, sim
+
+
+def test_readback_round_trip(written):
+    from rpcsym.analysis.simulation import SimulationResult
+    from rpcsym.analysis.stability import CriticalGain
+
+    d, crit, sim = written
+    back = CriticalGain.read_csv(d / "crit.csv")
+    assert np.array_equal(back.gain, crit.gain) and np.array_equal(back.delay_s, crit.delay_s)
+    for reader, name in ((SimulationResult.from_json, "sim.json"), (SimulationResult.read_csv, "sim.csv")):
+        s = reader(d / name)
+        assert np.array_equal(s.t, sim.t) and np.array_equal(s.y, sim.y) and s.gain == sim.gain
+
+
+def _crit_variants(text):
+    head, *rows = text.splitlines()
+    yield "ragged", "\n".join([head] + [rows[0] + ",1"] + rows[1:]) + "\n"
+    yield "truncated mid-row", text[: len(head) + 1 + len(rows[0]) // 2]
+    yield "bom", "\ufeff" + text
+    yield "nan gain", "\n".join([head, "0.1,nan,1.0,0"]) + "\n"
+    yield "negative gain", "\n".join([head, "0.1,-2.0,1.0,0"]) + "\n"
+    yield "delay of a day", "\n".join([head, "86400,2.0,1.0,0"]) + "\n"
+    yield "words", "\n".join([head, "0.1,two,1.0,0"]) + "\n"
+    yield "no header", ""
+    yield "columns missing", "a,b\n1,2\n"
+
+
+def test_critical_gain_read_csv_refuses_bad_files_in_one_line(written, tmp_path):
+    from rpcsym.analysis.stability import CriticalGain
+
+    d, crit, _ = written
+    text = (d / "crit.csv").read_text(encoding="utf-8")
+    for name, bad in _crit_variants(text):
+        p = tmp_path / "bad.csv"
+        p.write_text(bad, encoding="utf-8")
+        if name == "bom":  # a byte-order mark is accepted (spreadsheet exports)
+            assert np.array_equal(CriticalGain.read_csv(p).gain, crit.gain)
+            continue
+        with pytest.raises(ValueError) as info:
+            CriticalGain.read_csv(p)
+        assert "\n" not in str(info.value) and str(p) in str(info.value), name
+
+
+@pytest.mark.parametrize("doc", ["[1,2]", "{}", "[" * 100000 + "]" * 100000, '"text"',
+                                 "samples_y_short", "nan_gain", "negative_gain", "string_t", "step_zero"])
+def test_simulation_from_json_refuses_bad_files_in_one_line(written, tmp_path, doc):
+    import json
+
+    from rpcsym.analysis.simulation import SimulationResult
+
+    d, _, sim = written
+    good = json.loads((d / "sim.json").read_text())
+    edits = {"samples_y_short": ("y", good["y"][:3]), "nan_gain": ("gain", float("nan")),
+             "negative_gain": ("gain", -1.0), "string_t": ("t_s", "many"), "step_zero": ("step_s", 0.0)}
+    if doc in edits:
+        k, v = edits[doc]
+        good[k] = v
+        doc = json.dumps(good)
+    p = tmp_path / "bad.json"
+    p.write_text(doc)
+    with pytest.raises(ValueError) as info:
+        SimulationResult.from_json(p)
+    assert "\n" not in str(info.value)
+
+
+def test_readers_refuse_a_fifo_without_waiting(tmp_path):
+    import os
+
+    from rpcsym.analysis.simulation import SimulationResult
+    from rpcsym.analysis.stability import CriticalGain
+
+    fifo = tmp_path / "fifo"
+    os.mkfifo(fifo)
+    for reader in (SimulationResult.from_json, SimulationResult.read_csv, CriticalGain.read_csv):
+        with pytest.raises(ValueError, match="not a regular file"):
+            reader(fifo)
+
+
+def test_montecarlo_result_from_dict_checks_ranges(tmp_path):
+    from rpcsym.analysis.montecarlo import MonteCarloResult, parse_spec, run_montecarlo
+
+    spec = parse_spec({"seed": 1, "analysis": {"chunk_size": 10, "n_freq": 60, "delay_points": 3, "gain_points": 5}})
+    res = run_montecarlo(spec, 10, workers=1)
+    good = res.to_dict()
+    back = MonteCarloResult.from_dict(good)
+    assert np.array_equal(back.probability, res.probability, equal_nan=True)
+    for key, value in (("samples", "many"), ("probability", (np.asarray(res.probability) * 0 + 5.0).tolist()),
+                       ("valid", True), ("min_gain", [-1.0] * res.valid), ("gains", [1.0])):
+        bad = dict(good, **{key: value})
+        with pytest.raises(ValueError) as info:
+            MonteCarloResult.from_dict(bad)
+        assert "\n" not in str(info.value) and (key in str(info.value) or "shape" in str(info.value)), key
+    with pytest.raises(ValueError, match="expected an object"):
+        MonteCarloResult.from_dict([1, 2])
+
+
+# --- item 12: montecarlo --resume ----------------------------------------------------------------------------
+SPEC = "seed = 1\n[analysis]\nchunk_size = 10\nn_freq = 60\ndelay_points = 3\ngain_points = 5\n"
+
+
+@pytest.fixture()
+def mc_run(tmp_path):
+    spec_file = tmp_path / "spec.toml"
+    spec_file.write_text(SPEC)
+    out = tmp_path / "o"
+    from rpcsym.analysis.montecarlo import load_spec, run_montecarlo
+
+    spec = load_spec(spec_file)
+    first = run_montecarlo(spec, 20, out=out, workers=1)
+    return spec_file, out, first
+
+
+@pytest.mark.parametrize("manifest", ["[1,2,3]", "[" * 100000 + "]" * 100000, "fifo", "{", '"x"'])
+def test_resume_with_a_bad_manifest_is_one_line(capsys, mc_run, manifest):
+    import os
+
+    spec_file, out, _ = mc_run
+    path = out / "manifest.json"
+    path.unlink()
+    if manifest == "fifo":
+        os.mkfifo(path)
+    else:
+        path.write_text(manifest)
+    rc, _, err = _cli(capsys, "montecarlo", "--spec", spec_file, "--samples", 20, "--out", out, "--resume",
+                      "--workers", 1, "--no-progress")
+    assert rc == 2 and err.count("\n") == 1 and "manifest.json" in err, err
+
+
+def test_forged_chunk_is_recomputed_with_a_warning(mc_run):
+    """A well-formed chunk that is not the one this run wrote (its digest is in the manifest) is recomputed."""
+    from rpcsym.analysis.montecarlo import load_spec, run_montecarlo
+
+    spec_file, out, first = mc_run
+    chunk = out / "chunk_00001.npz"
+    with np.load(chunk) as z:
+        d = {k: z[k] for k in z.files}
+    d["min_gain"] = d["min_gain"] * 0 + 1e-3  # every sample unstable at any gain: a forged P(unstable)
+    d["gain"] = d["gain"] * 0 + 1e-3
+    np.savez(chunk, **d)
+    (out / "chunk_00000.npz").unlink()
+    os_fifo = out / "chunk_00000.npz"
+    import os
+
+    os.mkfifo(os_fifo)  # a FIFO as a chunk: refused (recomputed), never waited on
+    with pytest.warns(RuntimeWarning, match="chunk_00001.npz is not the chunk recorded"):
+        again = run_montecarlo(load_spec(spec_file), 20, out=out, workers=1, resume=True)
+    assert again.chunks_computed == 2
+    np.testing.assert_array_equal(again.probability, first.probability)
+    np.testing.assert_array_equal(again.min_gain, first.min_gain)

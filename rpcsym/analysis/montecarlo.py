@@ -49,7 +49,6 @@ a scheduler is as trusted as this machine; use only clusters you control, and TL
 from __future__ import annotations
 
 import contextlib
-import json
 import math
 import os
 import time
@@ -581,19 +580,47 @@ class MonteCarloResult:
 
     @classmethod
     def from_dict(cls, d: Mapping[str, Any]) -> "MonteCarloResult":
-        """The inverse of :meth:`to_dict` (``None`` entries of the arrays become ``nan``)."""
+        """The inverse of :meth:`to_dict` (``None`` entries of the arrays become ``nan``), checked: shapes,
+        probabilities in [0, 1], non-negative gains, whole non-negative counts (``ValueError``, one line)."""
+        from rpcsym.core.export import checked_array
+
+        where = "Monte-Carlo result"
+        if not isinstance(d, Mapping):
+            raise ValueError(f"{where}: expected an object, got {type(d).__name__}")
+        missing = [k for k in cls._ARRAYS + cls._SCALARS + ("columns",) if k not in d]
+        if missing:
+            raise ValueError(f"{where}: missing field(s) {', '.join(missing)}")
+
         def arr(key, ncols=None):
-            a = np.array(d[key], dtype=float)
-            if ncols is not None and a.size == 0:
+            a = checked_array(where, key, d[key], ndim=None, allow_none=True)
+            if ncols is not None and a.size == 0 and a.ndim != 2:
                 a = a.reshape(0, ncols)
             return a
 
+        if not (isinstance(d["columns"], list) and all(isinstance(c, str) for c in d["columns"])):
+            raise ValueError(f"{where}: columns must be a list of names")
+        for k in ("samples", "valid", "rejected", "open_loop_unstable", "fallback", "chunks_computed", "chunks_total"):
+            v = d[k]
+            if isinstance(v, bool) or not isinstance(v, int) or v < 0:
+                raise ValueError(f"{where}: {k} must be a whole number >= 0, got {v!r}")
         cols = list(d["columns"])
         kw = {k: arr(k) for k in ("delays_s", "gains", "probability", "min_gain", "nominal_gain")}
         kw["gain"] = arr("gain", len(d["delays_s"]))
         kw["values"] = arr("values", len(cols))
         kw.update({k: d[k] for k in cls._SCALARS})
         kw["nominal_min_gain"] = float("nan") if d["nominal_min_gain"] is None else float(d["nominal_min_gain"])
+        nd, ng = kw["delays_s"].size, kw["gains"].size
+        shapes = {"delays_s": (nd,), "gains": (ng,), "probability": (nd, ng), "nominal_gain": (nd,),
+                  "min_gain": (d["valid"],), "gain": (d["valid"], nd), "values": (d["valid"], len(cols))}
+        for k, shape in shapes.items():
+            if kw[k].shape != shape:
+                raise ValueError(f"{where}: {k} has shape {kw[k].shape}, expected {shape}")
+        p = kw["probability"]
+        if not np.all(np.isnan(p) | ((p >= 0) & (p <= 1))):
+            raise ValueError(f"{where}: probability must be in [0, 1]")
+        for k in ("min_gain", "gain", "nominal_gain"):
+            if np.any(kw[k] < 0) or np.any(np.isneginf(kw[k])):
+                raise ValueError(f"{where}: {k} must be >= 0")
         return cls(columns=cols, extra={"olu": np.array(d.get("open_loop_unstable_samples", []), dtype=bool)},
                    **kw)
 
@@ -721,16 +748,41 @@ def _chunk_path(out: Path, index: int) -> Path:
     return out / f"chunk_{index:05d}.npz"
 
 
-def _write_chunk(out: Path, result: Mapping[str, np.ndarray]) -> None:
-    write_atomic(_chunk_path(out, int(result["index"])), lambda fh: np.savez(fh, **result))
+def _write_chunk(out: Path, result: Mapping[str, np.ndarray]) -> str:
+    """Write one chunk file; returns the sha256 of its bytes (recorded in the manifest)."""
+    import hashlib
+    import io
+
+    buf = io.BytesIO()
+    np.savez(buf, **result)
+    data = buf.getvalue()
+    write_atomic(_chunk_path(out, int(result["index"])), lambda fh: fh.write(data))
+    return hashlib.sha256(data).hexdigest()
 
 
-def _read_chunk(out: Path, index: int, spec: "MonteCarloSpec | None" = None, size: int | None = None) -> dict | None:
+def _read_chunk(out: Path, index: int, spec: "MonteCarloSpec | None" = None, size: int | None = None,
+                digests: "dict[str, str] | None" = None) -> dict | None:
+    """Chunk ``index`` read back, or ``None`` (recomputed) when it is missing, not a regular file, damaged, of
+    the wrong shape, or (``digests``: the manifest's record) not the file this run wrote -- then with a warning."""
+    import hashlib
+    import io
+    import warnings
+
+    from rpcsym.core.export import read_bytes
+
     path = _chunk_path(out, index)
-    if not path.exists():
+    if not (path.exists() or path.is_symlink()):
         return None
     try:
-        with np.load(path, allow_pickle=False) as z:
+        data = read_bytes(path)  # a FIFO or a folder is refused, never waited on
+    except ValueError:
+        return None
+    if digests is not None and digests.get(str(index)) != hashlib.sha256(data).hexdigest():
+        warnings.warn(f"resume: {path.name} is not the chunk recorded in {MANIFEST} (its sha256 differs or was "
+                      f"not recorded); recomputing it", RuntimeWarning, stacklevel=3)
+        return None
+    try:
+        with np.load(io.BytesIO(data), allow_pickle=False) as z:
             chunk = {k: z[k] for k in z.files}
     except Exception:  # a damaged file is recomputed
         return None
@@ -769,13 +821,18 @@ def _manifest(spec: MonteCarloSpec, samples: int) -> dict:
             "n_chunks": n_chunks, "columns": spec.columns, "spec": spec.to_dict()}
 
 
-def _prepare_out(out: Path, manifest: dict, resume: bool) -> None:
+def _prepare_out(out: Path, manifest: dict, resume: bool) -> "dict[str, str] | None":
+    """Check (or write) the manifest of ``out``. Returns the chunk digests it records (``None``: a manifest of
+    a version that recorded none; ``{}`` for a new run); ``manifest["chunks"]`` holds them from then on."""
+    from rpcsym.core.export import read_json
+
     path = out / MANIFEST
-    if path.exists():
+    manifest.setdefault("chunks", {})
+    if path.exists() or path.is_symlink():
         try:
-            old = json.loads(path.read_text(encoding="utf-8"))
-        except (OSError, ValueError):
-            raise ValueError(f"out {str(out)!r}: unreadable {MANIFEST}; choose another directory") from None
+            old = read_json(path)  # a regular file holding a JSON object, else one line
+        except ValueError as exc:
+            raise ValueError(f"out {str(out)!r}: unreadable {MANIFEST} ({exc}); choose another directory") from None
         if not resume:
             raise ValueError(f"out {str(out)!r} already holds a Monte-Carlo run; pass resume (--resume) to continue "
                              f"it or choose another directory")
@@ -784,8 +841,16 @@ def _prepare_out(out: Path, manifest: dict, resume: bool) -> None:
                 what = k if k == "spec" else f"{k} {old.get(k)!r} != {manifest[k]!r}"
                 raise ValueError(f"resume: {str(out)!r} holds a different run ({what}); use the same spec, "
                                  f"samples, seed and chunk size, or another directory")
-        return
+        chunks = old.get("chunks")
+        if chunks is None:
+            return None
+        if not isinstance(chunks, dict) or not all(isinstance(k, str) and isinstance(v, str)
+                                                   for k, v in chunks.items()):
+            raise ValueError(f"out {str(out)!r}: {MANIFEST} has a malformed chunk record; choose another directory")
+        manifest["chunks"] = dict(chunks)
+        return dict(chunks)
     write_json(path, manifest, atomic=True)  # a private temporary (rpcsym.core.outputs.write_atomic)
+    return {}
 
 
 def _ignore_sigint():
@@ -901,10 +966,10 @@ def run_montecarlo(spec: MonteCarloSpec | str | Path, samples: int, *, out: str 
         raise
     try:
         if outp is not None:
-            _prepare_out(outp, manifest, resume)
+            digests = _prepare_out(outp, manifest, resume)
             if resume:
                 for i, _, size in bounds:
-                    c = _read_chunk(outp, i, spec, size)
+                    c = _read_chunk(outp, i, spec, size, digests)
                     if c is not None:
                         done[i] = c
         todo = [b for b in bounds if b[0] not in done]
@@ -917,7 +982,8 @@ def run_montecarlo(spec: MonteCarloSpec | str | Path, samples: int, *, out: str 
 
         def finished(res: dict) -> None:
             if outp is not None:
-                _write_chunk(outp, res)
+                manifest["chunks"][str(int(res["index"]))] = _write_chunk(outp, res)
+                write_json(outp / MANIFEST, manifest, atomic=True)  # each chunk's digest, checked on --resume
             done[int(res["index"])] = res
             if bar is not None:
                 bar.update(int(np.asarray(res["valid"]).size))

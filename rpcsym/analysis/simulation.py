@@ -98,12 +98,53 @@ class SimulationResult:
 
     @classmethod
     def from_dict(cls, d: dict) -> "SimulationResult":
-        """The inverse of :meth:`to_dict`."""
+        """The inverse of :meth:`to_dict`, checked (:meth:`checked`).
+
+        Raises
+        ------
+        ValueError
+            Not a mapping, a missing or mistyped field, arrays of inconsistent lengths, non-finite values,
+            a gain, delay or step outside its range (one line).
+        """
+        from rpcsym.core.export import checked_array
+
+        where = "simulation result"
+        if not isinstance(d, dict):
+            raise ValueError(f"{where}: expected an object with t_s, x, y, u, gain, delay_s, step_s; got "
+                             f"{type(d).__name__}")
+        missing = [k for k in ("t_s", "x", "y", "u", "gain", "delay_s", "step_s") if k not in d]
+        if missing:
+            raise ValueError(f"{where}: missing field(s) {', '.join(missing)}")
+        t = checked_array(where, "t_s", d["t_s"])
+        x = checked_array(where, "x", d["x"], ndim=None)
+        if x.ndim == 1 and x.size == 0:
+            x = x.reshape(t.size, 0)
         seat = d.get("seat_acceleration_m_s2")
-        return cls(t=np.asarray(d["t_s"], float), x=np.asarray(d["x"], float).reshape(len(d["t_s"]), -1),
-                   y=np.asarray(d["y"], float), u=np.asarray(d["u"], float),
-                   seat_acceleration=None if seat is None else np.asarray(seat, float), gain=float(d["gain"]),
-                   delay=float(d["delay_s"]), step=float(d["step_s"]))
+        return cls.checked(t=t, x=x, y=checked_array(where, "y", d["y"]), u=checked_array(where, "u", d["u"]),
+                           seat_acceleration=None if seat is None else checked_array(where, "seat_acceleration_m_s2",
+                                                                                     seat),
+                           gain=d["gain"], delay=d["delay_s"], step=d["step_s"], where=where)
+
+    @classmethod
+    def checked(cls, t, x, y, u, seat_acceleration, gain, delay, step, where: str = "simulation result"):
+        """A result from read-back arrays, checked: ``t`` finite and increasing, ``x`` of shape (len(t), n),
+        ``y``, ``u`` (and the seat acceleration) of len(t), all finite; gain, delay, step in their ranges."""
+        from rpcsym.core.limits import DELAY_MAX_S, GAIN_MAX
+
+        n = t.size
+        if n < 1 or not np.all(np.isfinite(t)) or np.any(np.diff(t) <= 0):
+            raise ValueError(f"{where}: t_s must be finite and increasing, with at least one sample")
+        if x.ndim != 2 or x.shape[0] != n:
+            raise ValueError(f"{where}: x must have shape (len(t_s) = {n}, n_states), got {x.shape}")
+        for name, a in (("y", y), ("u", u), ("seat_acceleration_m_s2", seat_acceleration)):
+            if a is not None and (a.shape != (n,)):
+                raise ValueError(f"{where}: {name} must have len(t_s) = {n} values, got {a.size}")
+        if not all(a is None or np.all(np.isfinite(a)) for a in (x, y, u, seat_acceleration)):
+            raise ValueError(f"{where}: x, y, u and the seat acceleration must be finite")
+        gain = check_real(f"{where}: gain", gain, 0.0, GAIN_MAX)
+        delay = check_real(f"{where}: delay_s", delay, 0.0, DELAY_MAX_S, "s")
+        step = check_real(f"{where}: step_s", step, 0.0, T_END_MAX_S, "s", lower_open=True)
+        return cls(t=t, x=x, y=y, u=u, seat_acceleration=seat_acceleration, gain=gain, delay=delay, step=step)
 
     def to_json(self, path) -> None:
         """Write :meth:`to_dict` as JSON (read back with :meth:`from_json`)."""
@@ -116,7 +157,7 @@ class SimulationResult:
         """Read a file written by :meth:`to_json`."""
         from rpcsym.core.export import read_json
 
-        return cls.from_dict(read_json(path))
+        return cls.from_dict(read_json(path, kind=None))
 
     def to_csv(self, path) -> None:
         """Write the columns ``t_s, seat_acceleration_m_s2`` (if any), ``stick_pct, u_pct, y``, the states
@@ -136,13 +177,19 @@ class SimulationResult:
     @classmethod
     def read_csv(cls, path) -> "SimulationResult":
         """Read a file written by :meth:`to_csv`."""
-        from rpcsym.core.export import read_csv
+        from rpcsym.core.export import column, read_csv
 
+        where = str(path)
         c = read_csv(path)
-        xs = sorted((k for k in c if k.startswith("x_")), key=lambda k: int(k[2:]))
-        return cls(t=c["t_s"], x=np.column_stack([c[k] for k in xs]), y=c["y"], u=c["u_pct"],
-                   seat_acceleration=c.get("seat_acceleration_m_s2"), gain=float(c["gain"][0]),
-                   delay=float(c["delay_s"][0]), step=float(c["step_s"][0]))
+        xs = sorted((k for k in c if k.startswith("x_") and k[2:].isdigit()), key=lambda k: int(k[2:]))
+        t = column(where, c, "t_s")
+        consts = [column(where, c, k) for k in ("gain", "delay_s", "step_s")]
+        if t.size == 0 or any(not np.all(v == v[0]) for v in consts):
+            raise ValueError(f"{where}: no rows, or gain, delay_s, step_s not constant")
+        return cls.checked(t=t, x=np.column_stack([c[k] for k in xs]) if xs else np.zeros((t.size, 0)),
+                           y=column(where, c, "y"), u=column(where, c, "u_pct"),
+                           seat_acceleration=c.get("seat_acceleration_m_s2"), gain=float(consts[0][0]),
+                           delay=float(consts[1][0]), step=float(consts[2][0]), where=where)
 
     @property
     def stick(self) -> np.ndarray:

@@ -92,10 +92,30 @@ class CriticalGain:
     @classmethod
     def read_csv(cls, path) -> "CriticalGain":
         """Read a file written by :meth:`to_csv`."""
-        from rpcsym.core.export import read_csv
+        from rpcsym.core.export import column, read_csv
 
         cols = read_csv(path)
-        return cls(cols["delay_s"], cols["gain"], cols["freq_hz"], cols["branch"])
+        d, g, f, k = (column(str(path), cols, c) for c in ("delay_s", "gain", "freq_hz", "branch"))
+        return cls(*_checked_critical(str(path), d, g, f, k))
+
+
+def _checked_critical(where: str, d, g, f, k):
+    """The columns of a critical-gain table, checked: delays in [0, DELAY_MAX_S], gains > 0 (``inf``: no branch,
+    then frequency and branch ``nan``), else frequency > 0 and a whole branch index; ``ValueError`` naming
+    ``where``."""
+    if d.size == 0:
+        raise ValueError(f"{where}: no rows")
+    if not np.all(np.isfinite(d) & (d >= 0) & (d <= DELAY_MAX_S)):
+        raise ValueError(f"{where}: delay_s must be in [0, {DELAY_MAX_S:g}] (s)")
+    none = np.isposinf(g)
+    if not np.all(none | (np.isfinite(g) & (g > 0))):
+        raise ValueError(f"{where}: gain must be positive (inf where no branch reaches the delay)")
+    if not (np.all(np.isnan(f[none]) & np.isnan(k[none]))):
+        raise ValueError(f"{where}: freq_hz and branch must be nan where the gain is inf")
+    some = ~none
+    if not (np.all(np.isfinite(f[some]) & (f[some] > 0)) and np.all(np.isfinite(k[some]) & (k[some] == np.round(k[some])))):
+        raise ValueError(f"{where}: freq_hz must be positive and branch a whole number where the gain is finite")
+    return d, g, f, k
 
 
 def _nonnegative_delays(delay_s) -> np.ndarray:
