@@ -254,3 +254,37 @@ def test_forged_chunk_is_recomputed_with_a_warning(mc_run):
     assert again.chunks_computed == 2
     np.testing.assert_array_equal(again.probability, first.probability)
     np.testing.assert_array_equal(again.min_gain, first.min_gain)
+
+
+# --- item 13: exports ------------------------------------------------------------------------------------------
+@pytest.mark.parametrize("delay", [1e300, None, "0.1", True, 0.1 + 0j, float("nan"), -0.1, 6.0])
+def test_to_control_and_to_frd_refuse_bad_delays_in_one_line(delay):
+    pytest.importorskip("control")
+    L = rpcsym.loop(rpcsym.Rotorcraft(), rpcsym.pilot(1))
+    for export in (lambda: L.to_control(delay=delay, pade=8), lambda: L.to_frd([1.0, 2.0], delay=delay),
+                   lambda: L.to_scipy(delay=delay, pade=4)):
+        with pytest.raises(ValueError) as info:
+            export()
+        assert "delay" in str(info.value) and "\n" not in str(info.value)
+
+
+@pytest.mark.parametrize("omega", [[1e308], [np.nan], [1 + 1j], [[1.0, 2.0], [3.0, 4.0]], None, "10", [True],
+                                   [0.0], [-1.0]])
+def test_to_frd_refuses_bad_frequencies_in_one_line(omega):
+    pytest.importorskip("control")
+    L = rpcsym.loop(rpcsym.Rotorcraft(), rpcsym.pilot(1))
+    with pytest.raises(ValueError) as info:
+        L.to_frd(omega)
+    assert "omega" in str(info.value) and "\n" not in str(info.value)
+
+
+def test_exports_agree_with_the_loop_where_valid():
+    control = pytest.importorskip("control")
+    L = rpcsym.loop(rpcsym.Rotorcraft(), rpcsym.pilot(1))
+    w = np.array([1.0, 10.0, 60.0])
+    fr = L.to_frd(w, delay=0.1)
+    ref = L.frequency_response(w, 0.1)
+    got = np.asarray(fr.frdata if hasattr(fr, "frdata") else fr.fresp).reshape(-1)
+    assert np.allclose(got, ref, rtol=1e-12)
+    sys = L.to_control(delay=0.0)
+    assert np.allclose(np.asarray(control.evalfr(sys, 10j)).reshape(()), L.response(10j), rtol=1e-9)

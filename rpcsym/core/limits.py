@@ -44,7 +44,7 @@ __all__ = [
     "ROOTS_MAX", "ORDER_MAX", "GRID_POINTS_MAX", "BRANCH_POINTS_MAX", "check_branch_points", "SIMULATION_STEPS_MAX",
     "T_END_MAX_S", "SAMPLES_MAX", "CHUNK_SIZE_MAX",
     "CHUNK_WORK_MAX", "check_real", "check_delay", "check_delays", "check_gain", "check_frequency",
-    "check_frequency_range", "check_count", "help_text",
+    "check_frequency_range", "check_count", "check_angular_frequencies", "help_text",
 ]
 
 DELAY_MAX_S: float = 5.0
@@ -114,6 +114,26 @@ def check_gain(field: str, value, positive: bool = False) -> float:
 def check_frequency(field: str, value) -> float:
     """A frequency in ``[F_MIN_HZ, F_MAX_HZ]`` (Hz)."""
     return check_real(field, value, F_MIN_HZ, F_MAX_HZ, "Hz")
+
+
+def check_angular_frequencies(field: str, values) -> np.ndarray:
+    """A 0-D or 1-D array of at most :data:`FREQ_POINTS_MAX` real angular frequencies (rad/s), each in
+    ``[2 pi F_MIN_HZ, 2 pi F_MAX_HZ]`` (the frequencies of the command line, in rad/s)."""
+    lo, hi = 2 * math.pi * F_MIN_HZ, 2 * math.pi * F_MAX_HZ
+    allowed = f"[{lo:.6g}, {hi:.6g}] (rad/s)"
+    w = np.asarray(values) if not isinstance(values, (str, bytes)) else np.asarray(None)
+    if w.dtype == object or w.dtype == np.bool_ or np.iscomplexobj(w) or not np.issubdtype(w.dtype, np.number):
+        raise ValueError(f"{field}: frequencies must be real numbers in {allowed}")
+    if w.ndim > 1:
+        raise ValueError(f"{field}: frequencies must be one value or a 1-D array, got shape {w.shape}")
+    w = w.astype(float)
+    if w.size > FREQ_POINTS_MAX:
+        raise ValueError(f"{field}: {w.size} frequencies; the allowed maximum is {FREQ_POINTS_MAX}")
+    ok = np.isfinite(w) & (w >= lo) & (w <= hi)
+    if not np.all(ok):
+        raise ValueError(f"{field}: value {float(w.reshape(-1)[~ok.reshape(-1)][0])!r} outside the allowed range "
+                         f"{allowed}")
+    return w
 
 
 def check_count(field: str, value, minimum: int, maximum: int) -> int:

@@ -155,9 +155,11 @@ class Loop:
         return tuple(names) + self.PILOT_STATES
 
     def _delayed(self, delay: float, pade: int | None):
+        from rpcsym.core.limits import check_delay
         from rpcsym.model.interop import with_delay
 
-        return with_delay(self.state_space(), delay, pade, self.state_names)
+        # the checks of the command line: a real number (not a string, a bool or None) in [0, DELAY_MAX_S]
+        return with_delay(self.state_space(), check_delay("delay", delay), pade, self.state_names)
 
     def to_control(self, delay: float = 0.0, pade: int | None = None):
         """``H_nom(s) exp(-s delay)`` as a python-control ``StateSpace`` (needs ``pip install 'rpcsym[interop]'``).
@@ -190,9 +192,11 @@ class Loop:
     def to_frd(self, omega, delay: float = 0.0):
         """``H_nom(jw) exp(-j w delay)`` at ``omega`` (rad/s) as python-control ``FrequencyResponseData``:
         the exact delay, for python-control's frequency-domain tools (margins, Nyquist plots)."""
+        from rpcsym.core.limits import check_angular_frequencies, check_delay
         from rpcsym.model.interop import frd
 
-        w = np.asarray(omega, dtype=float)
+        w = check_angular_frequencies("omega", omega)  # real, finite, 1-D, in the frequency ceilings
+        delay = check_delay("delay", delay)
         return frd(self.frequency_response(w, delay), w, (self.INPUT_NAME,), (self.OUTPUT_NAME,), name="H_nom")
 
     def state_space(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
