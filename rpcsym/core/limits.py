@@ -18,7 +18,7 @@ frequency points       ``[2, FREQ_POINTS_MAX]`` = 200,000          memory of the
 delay points           ``DELAY_POINTS_MAX`` = 10,000               a table or a grid of delays
 gain points            ``GAIN_POINTS_MAX`` = 10,000                a grid of gains
 (delay, gain) points   ``GRID_POINTS_MAX`` = 4,000,000             root counts on a grid
-map branch points      ``BRANCH_POINTS_MAX`` = 2,000,000            the drawn branches of a stability map:
+map branch points      ``BRANCH_POINTS_MAX`` = 4,000,000            the drawn branches of a stability map:
                        (about tau_max x f_max branches x points)
 roots listed           ``[1, ROOTS_MAX]`` = 500                    rightmost roots of the delayed loop
 Chebyshev order        ``[2, ORDER_MAX]`` = 1000                   an (n + N)^2 eigenvalue problem
@@ -64,7 +64,7 @@ CHUNK_SIZE_MAX: int = 100_000
 GRID_POINTS_MAX: int = 4_000_000
 #: Largest number of points of all the branches of a drawn stability map (branches ~ tau_max x f_max, each one
 #: sampled at every frequency point).
-BRANCH_POINTS_MAX: int = 2_000_000
+BRANCH_POINTS_MAX: int = 4_000_000
 #: Largest ``chunk_size x n_freq`` of a Monte-Carlo chunk.
 CHUNK_WORK_MAX: int = 20_000_000
 
