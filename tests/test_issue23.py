@@ -288,3 +288,36 @@ def test_exports_agree_with_the_loop_where_valid():
     assert np.allclose(got, ref, rtol=1e-12)
     sys = L.to_control(delay=0.0)
     assert np.allclose(np.asarray(control.evalfr(sys, 10j)).reshape(()), L.response(10j), rtol=1e-9)
+
+
+# --- item 14: minor ------------------------------------------------------------------------------------------
+def test_file_value_outside_plausible_warns(tmp_path):
+    p = tmp_path / "p.toml"
+    p.write_text("[parameters]\nnu_zeta = { value = 0.9, plausible = [0.6, 0.8] }\n")
+    with pytest.warns(UserWarning, match="parameters.nu_zeta.value: value 0.9 is outside its plausible range"):
+        params = rpcsym.Params.from_toml(p)
+    assert params.nu_zeta == 0.9
+    p.write_text("[parameters]\nnu_zeta = { value = 0.7, plausible = [0.6, 0.8] }\n")
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        rpcsym.Params.from_toml(p)
+
+
+def test_params_file_fifo_is_refused(tmp_path):
+    import os
+
+    fifo = tmp_path / "p.toml"
+    os.mkfifo(fifo)
+    with pytest.raises(ValueError, match="not a regular file"):
+        rpcsym.Params.from_toml(fifo)
+
+
+@pytest.mark.slow
+def test_map_at_the_frequency_ceiling_is_accepted():
+    """The --n ceiling of map/study (FREQ_POINTS_MAX) works at the default delay range and band: the branch-point
+    ceiling no longer refuses it."""
+    from rpcsym.core.limits import FREQ_POINTS_MAX
+
+    smap = stability_map(rpcsym.loop(rpcsym.Rotorcraft(), rpcsym.pilot(1)), n=FREQ_POINTS_MAX, tau_max_s=0.6)
+    table = smap.branch_table(0.6)
+    assert len(table) > 0

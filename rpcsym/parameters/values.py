@@ -242,6 +242,11 @@ def _parse_parameters(doc: Mapping[str, Any], origin: str) -> tuple[dict, dict]:
             x = validate_value(name, value)
         except ValueError as exc:
             raise ValueError(f"{where}: {exc}") from None
+        if plaus is not None and not plaus[0] <= x <= plaus[1]:
+            import warnings
+
+            warnings.warn(f"{where}: value {x!r} is outside its plausible range [{plaus[0]!r}, {plaus[1]!r}] "
+                          f"({spec.unit}); accepted", UserWarning, stacklevel=2)
         values[name] = x
         info[name] = ParameterInfo(name, x, spec.unit, spec.meaning, source, status, plaus)
     return values, info
@@ -267,9 +272,19 @@ def _plausible(where: str, value, name: str) -> tuple[float, float]:
 
 def read_toml(path: str | Path, what: str = "parameter file") -> dict:
     """Read a TOML file; every failure (missing, unreadable, not UTF-8, malformed) is a ``ValueError`` naming it."""
+    import os
+    import stat
+
     path = Path(path)
-    try:
-        text = path.read_bytes().decode("utf-8")
+    try:  # a regular file only: a FIFO or a device is refused, never waited on
+        fd = os.open(path, os.O_RDONLY | getattr(os, "O_NONBLOCK", 0))
+        try:
+            if not stat.S_ISREG(os.fstat(fd).st_mode):
+                raise ValueError(f"cannot read {what} {str(path)!r}: not a regular file")
+            with os.fdopen(os.dup(fd), "rb") as fh:
+                text = fh.read(1 << 26).decode("utf-8")
+        finally:
+            os.close(fd)
     except OSError as exc:
         raise ValueError(f"cannot read {what} {str(path)!r}: {exc.strerror or exc}") from None
     except UnicodeDecodeError as exc:
