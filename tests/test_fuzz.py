@@ -480,6 +480,137 @@ def test_cli_options_refused_before_work(capsys, tmp_path_factory, cmd, value):
     assert not list(tmp.glob("*.png"))
 
 
+# --------------------------------------------------------------------------------------------------
+# issue 23: files read back, resume folders and the kernel cache (nothing on disk is trusted)
+
+def _mutate(data: bytes, kind: str, at: int, junk: bytes) -> bytes:
+    at = at % (len(data) + 1)
+    return {"truncate": data[:at], "insert": data[:at] + junk + data[at:],
+            "replace": data[:at] + junk + data[at + len(junk):], "empty": b"", "junk": junk,
+            "bom": b"\xef\xbb\xbf" + data}[kind]
+
+
+MUTATIONS = dict(kind=st.sampled_from(["truncate", "insert", "replace", "empty", "junk", "bom"]),
+                 at=st.integers(0, 10**6), junk=st.binary(min_size=1, max_size=40))
+
+
+@pytest.fixture(scope="module")
+def readback_files(tmp_path_factory):
+    from rpcsym.analysis.simulation import simulate
+
+    d = tmp_path_factory.mktemp("readback")
+    L = _nominal_loop()
+    _nominal_map().critical_gain(np.array([0.0, 0.1, 0.25])).to_csv(d / "crit.csv")
+    sim = simulate(L, 1.0, 0.1, t_end=0.3)
+    sim.to_json(d / "sim.json")
+    sim.to_csv(d / "sim.csv")
+    return d
+
+
+@FAST
+@given(name=st.sampled_from(["crit.csv", "sim.json", "sim.csv"]), **MUTATIONS)
+@example(name="crit.csv", kind="truncate", at=30, junk=b"x")
+@example(name="sim.json", kind="junk", at=0, junk=b"[1,2]")
+@example(name="sim.json", kind="junk", at=0, junk=b"[" * 40)
+def test_readback_files_refuse_or_read(readback_files, tmp_path_factory, name, kind, at, junk):
+    """Issue 23 item 11: a damaged result file is read back consistently or refused with one line."""
+    from rpcsym.analysis.simulation import SimulationResult
+    from rpcsym.analysis.stability import CriticalGain
+
+    RUN["examples"] += 1
+    p = tmp_path_factory.mktemp("mut") / name
+    p.write_bytes(_mutate((readback_files / name).read_bytes(), kind, at, junk))
+    reader = {"crit.csv": CriticalGain.read_csv, "sim.json": SimulationResult.from_json,
+              "sim.csv": SimulationResult.read_csv}[name]
+    try:
+        res = reader(p)
+    except ValueError as exc:
+        assert "\n" not in str(exc)
+        return
+    if name == "crit.csv":
+        assert res.delay_s.size == res.gain.size and np.all((res.gain > 0) & ~np.isnan(res.gain))
+    else:
+        assert res.x.shape[0] == res.t.size == res.y.size and np.all(np.isfinite(res.y)) and res.step > 0
+
+
+@pytest.fixture(scope="module")
+def resume_folder(tmp_path_factory):
+    from rpcsym.analysis.montecarlo import load_spec, run_montecarlo
+
+    d = tmp_path_factory.mktemp("mc")
+    spec = d / "spec.toml"
+    spec.write_text("seed = 1\n[analysis]\nchunk_size = 10\nn_freq = 60\ndelay_points = 3\ngain_points = 5\n")
+    first = run_montecarlo(load_spec(spec), 20, out=d / "o", workers=1)
+    return spec, d / "o", first
+
+
+@settings(max_examples=8 * SCALE, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
+@given(name=st.sampled_from(["manifest.json", "chunk_00000.npz", "chunk_00001.npz"]), **MUTATIONS)
+@example(name="manifest.json", kind="junk", at=0, junk=b"[1,2,3]")
+@example(name="chunk_00001.npz", kind="replace", at=200, junk=b"\x00" * 8)
+def test_resume_folder_refuses_or_gives_the_same_result(resume_folder, tmp_path_factory, name, kind, at, junk):
+    """Issue 23 item 12: a damaged manifest is refused with one line; a damaged or forged chunk is recomputed
+    (same result as the first run)."""
+    import shutil
+    import warnings
+
+    from rpcsym.analysis.montecarlo import load_spec, run_montecarlo
+
+    RUN["examples"] += 1
+    spec, out, first = resume_folder
+    work = tmp_path_factory.mktemp("resume") / "o"
+    shutil.copytree(out, work)
+    (work / ".rpcsym.lock").unlink(missing_ok=True)
+    (work / name).write_bytes(_mutate((out / name).read_bytes(), kind, at, junk))
+    try:
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", RuntimeWarning)
+            again = run_montecarlo(load_spec(spec), 20, out=work, workers=1, resume=True)
+    except ValueError as exc:
+        assert name == "manifest.json" and "\n" not in str(exc)
+        return
+    np.testing.assert_array_equal(again.probability, first.probability)
+    np.testing.assert_array_equal(again.min_gain, first.min_gain)
+
+
+@settings(max_examples=6 * SCALE, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
+@given(target=st.sampled_from(["library", "sidecar"]), mode=st.sampled_from([0o600, 0o700, 0o666, 0o622]),
+       **MUTATIONS)
+@example(target="library", mode=0o700, kind="truncate", at=4096, junk=b"x")
+@example(target="sidecar", mode=0o600, kind="junk", at=0, junk=b"0" * 40)
+def test_kernel_cache_damage_rebuilds_or_skips(tmp_path_factory, monkeypatch, target, mode, kind, at, junk):
+    """Issue 23 items 1 and 3: whatever is done to a cached kernel or its digest, the loader gives the right
+    values (rebuilt) and never loads an unverified file."""
+    import hashlib
+    import shutil
+
+    from rpcsym.generated import _native
+
+    cc = os.environ.get("CC") or shutil.which("cc") or shutil.which("gcc")
+    if not cc:
+        pytest.skip("no C compiler")
+    RUN["examples"] += 1
+    folder = tmp_path_factory.mktemp("kc") / "cache"
+    monkeypatch.setenv("RPCSYM_CACHE", str(folder))
+    monkeypatch.setenv("RPCSYM_NATIVE", "1")
+    monkeypatch.setattr(_native, "_NOTES", set())
+    monkeypatch.setattr(_native, "_PRIVATE", [])
+    source = ("void rpcsym_fused(long n, const double *p, double *out)\n"
+              "{ for (long r = 0; r < n; ++r, p += 2, out += 2) { out[0] = p[0] + p[1]; out[1] = p[0] * p[1]; } }\n")
+    p = np.array([[2.0, 3.0], [-1.0, 0.5]])
+    want = np.column_stack([p.sum(1), p.prod(1)])
+    native, error = _native.resolve("fuzz", source, 2, 2)
+    assert error is None and np.array_equal(native(p), want)
+    lib = folder / _native.library_name("fuzz", source)
+    path = lib if target == "library" else folder / f"{lib.name}.sha256"
+    path.write_bytes(_mutate(path.read_bytes(), kind, at, junk))
+    path.chmod(mode)
+    native, error = _native.resolve("fuzz", source, 2, 2)
+    assert error is None and np.array_equal(native(p), want)
+    recorded = (folder / f"{lib.name}.sha256").read_text().split()[0]
+    assert recorded == hashlib.sha256(lib.read_bytes()).hexdigest() and not lib.stat().st_mode & 0o022
+
+
 def test_zz_count(capsys):
     """Record the number of examples the properties above ran (for the closing note)."""
     with capsys.disabled():
