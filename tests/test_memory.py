@@ -84,3 +84,19 @@ def test_ranks_and_pieces_helpers():
     assert pieces[0][0] == 0 and pieces[-1][1] == sizes.size
     assert all(a[1] == b[0] for a, b in zip(pieces, pieces[1:]))
     assert all(sizes[lo:hi].sum() <= 4 or hi - lo == 1 for lo, hi in pieces)
+
+
+def test_help_states_the_measured_peak():
+    """The peak in ``rpcsym --help`` is the largest figure of benchmarks/MEMORY.md (one number, kept in step)."""
+    import re
+    from pathlib import Path
+
+    from rpcsym.core import limits
+
+    table = (Path(__file__).resolve().parents[1] / "benchmarks" / "MEMORY.md").read_text(encoding="utf-8")
+    assert f"Peak measured at the ceilings: {limits.PEAK_MEMORY_MB} MB" in table
+    rows = [r.split("|") for r in table.splitlines() if r.startswith("| `") or r.startswith("| Monte") or r.startswith("| the")]
+    after = [int(n.replace(",", "")) for r in rows for n in re.findall(r"([\d,]+) MB", r[3])]
+    assert len(after) >= 10
+    assert max(after) <= limits.PEAK_MEMORY_MB < 1000
+    assert f"{limits.PEAK_MEMORY_MB} MB" in limits.help_text()

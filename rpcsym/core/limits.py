@@ -4,7 +4,8 @@ The analyses (API) and the command line check their arguments against these ceil
 refuse a value outside them with a one-line ``ValueError`` naming the field and the allowed range (the CLI prints
 it and exits with status 2). The ceilings are generous for the physics (a pilot-vehicle loop has delays of a few
 tenths of a second and its modes lie between about 0.01 and 100 Hz) and keep every call within seconds and
-within a few hundred MB of memory.
+within a few hundred MB of memory (the largest peak measured at the ceilings, :data:`PEAK_MEMORY_MB`, is listed
+in ``rpcsym --help``; the table is benchmarks/MEMORY.md).
 
 =====================  ==========================================  ============================================
 quantity               ceiling                                     why
@@ -42,7 +43,7 @@ import numpy as np
 __all__ = [
     "DELAY_MAX_S", "GAIN_MAX", "F_MIN_HZ", "F_MAX_HZ", "FREQ_POINTS_MAX", "DELAY_POINTS_MAX", "GAIN_POINTS_MAX",
     "ROOTS_MAX", "ORDER_MAX", "GRID_POINTS_MAX", "BRANCH_POINTS_MAX", "check_branch_points", "SIMULATION_STEPS_MAX",
-    "T_END_MAX_S", "SAMPLES_MAX", "CHUNK_SIZE_MAX",
+    "T_END_MAX_S", "SAMPLES_MAX", "CHUNK_SIZE_MAX", "PEAK_MEMORY_MB",
     "CHUNK_WORK_MAX", "check_real", "check_delay", "check_delays", "check_gain", "check_frequency",
     "check_frequency_range", "check_count", "check_angular_frequencies", "help_text",
 ]
@@ -65,6 +66,8 @@ GRID_POINTS_MAX: int = 4_000_000
 #: Largest number of points of all the branches of a drawn stability map (branches ~ tau_max x f_max, each one
 #: sampled at every frequency point).
 BRANCH_POINTS_MAX: int = 4_000_000
+#: Largest peak memory (MB, resident) measured for a request at these ceilings (benchmarks/MEMORY.md).
+PEAK_MEMORY_MB: int = 362
 #: Largest ``chunk_size x n_freq`` of a Monte-Carlo chunk.
 CHUNK_WORK_MAX: int = 20_000_000
 
@@ -181,4 +184,5 @@ def help_text() -> str:
             f"at most {DELAY_POINTS_MAX} delays, {ROOTS_MAX} roots, Chebyshev order {ORDER_MAX}, "
             f"{BRANCH_POINTS_MAX} drawn map-branch points (about tau_max x f_max x n), "
             f"{SIMULATION_STEPS_MAX} simulation steps over at most {T_END_MAX_S:g} s, {SAMPLES_MAX} Monte-Carlo "
-            f"samples in chunks of at most {CHUNK_SIZE_MAX} (see rpcsym.core.limits).")
+            f"samples in chunks of at most {CHUNK_SIZE_MAX} (see rpcsym.core.limits). Peak memory measured at "
+            f"these ceilings: {PEAK_MEMORY_MB} MB (benchmarks/MEMORY.md).")
