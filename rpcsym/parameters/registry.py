@@ -149,7 +149,7 @@ SPECS: tuple[ParameterSpec, ...] = (
     # --- parameters that do not enter the matrices ---
     _s("ct_sigma", "-", "blade loading C_T / sigma (drives beta0, theta0, inflow, profile_drag via trim)",
        0.0001, 0.2, role="trim_input"),
-    _s("solidity", "-", "rotor solidity sigma = N_b c / (pi R)", 0.001, 1.0, role="trim_input"),
+    _s("solidity", "-", "rotor solidity sigma = N_b c / (pi R)", 0.0, 1.0, lower_open=True, role="trim_input"),
     _s("precone", "rad", "hub precone (enters the hover trim only)", -0.2, 0.2, role="trim_input"),
     _s("drag_delta0", "-", "profile drag polar c_d = delta0 + delta2 C_T^2: constant term", 0.0, 1.0,
        role="trim_input"),
