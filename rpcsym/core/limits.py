@@ -4,7 +4,8 @@ The analyses (API) and the command line check their arguments against these ceil
 refuse a value outside them with a one-line ``ValueError`` naming the field and the allowed range (the CLI prints
 it and exits with status 2). The ceilings are generous for the physics (a pilot-vehicle loop has delays of a few
 tenths of a second and its modes lie between about 0.01 and 100 Hz) and keep every call within seconds and
-within a few hundred MB of memory.
+within a few hundred MB of memory (the largest peak measured at the ceilings, :data:`PEAK_MEMORY_MB`, is listed
+in ``rpcsym --help``; the table is benchmarks/MEMORY.md).
 
 =====================  ==========================================  ============================================
 quantity               ceiling                                     why
@@ -18,7 +19,7 @@ frequency points       ``[2, FREQ_POINTS_MAX]`` = 200,000          memory of the
 delay points           ``DELAY_POINTS_MAX`` = 10,000               a table or a grid of delays
 gain points            ``GAIN_POINTS_MAX`` = 10,000                a grid of gains
 (delay, gain) points   ``GRID_POINTS_MAX`` = 4,000,000             root counts on a grid
-map branch points      ``BRANCH_POINTS_MAX`` = 2,000,000            the drawn branches of a stability map:
+map branch points      ``BRANCH_POINTS_MAX`` = 4,000,000            the drawn branches of a stability map:
                        (about tau_max x f_max branches x points)
 roots listed           ``[1, ROOTS_MAX]`` = 500                    rightmost roots of the delayed loop
 Chebyshev order        ``[2, ORDER_MAX]`` = 1000                   an (n + N)^2 eigenvalue problem
@@ -42,9 +43,9 @@ import numpy as np
 __all__ = [
     "DELAY_MAX_S", "GAIN_MAX", "F_MIN_HZ", "F_MAX_HZ", "FREQ_POINTS_MAX", "DELAY_POINTS_MAX", "GAIN_POINTS_MAX",
     "ROOTS_MAX", "ORDER_MAX", "GRID_POINTS_MAX", "BRANCH_POINTS_MAX", "check_branch_points", "SIMULATION_STEPS_MAX",
-    "T_END_MAX_S", "SAMPLES_MAX", "CHUNK_SIZE_MAX",
+    "T_END_MAX_S", "SAMPLES_MAX", "CHUNK_SIZE_MAX", "PEAK_MEMORY_MB",
     "CHUNK_WORK_MAX", "check_real", "check_delay", "check_delays", "check_gain", "check_frequency",
-    "check_frequency_range", "check_count", "help_text",
+    "check_frequency_range", "check_count", "check_angular_frequencies", "help_text",
 ]
 
 DELAY_MAX_S: float = 5.0
@@ -64,7 +65,9 @@ CHUNK_SIZE_MAX: int = 100_000
 GRID_POINTS_MAX: int = 4_000_000
 #: Largest number of points of all the branches of a drawn stability map (branches ~ tau_max x f_max, each one
 #: sampled at every frequency point).
-BRANCH_POINTS_MAX: int = 2_000_000
+BRANCH_POINTS_MAX: int = 4_000_000
+#: Largest peak memory (MB, resident) measured for a request at these ceilings (benchmarks/MEMORY.md).
+PEAK_MEMORY_MB: int = 362
 #: Largest ``chunk_size x n_freq`` of a Monte-Carlo chunk.
 CHUNK_WORK_MAX: int = 20_000_000
 
@@ -116,6 +119,26 @@ def check_frequency(field: str, value) -> float:
     return check_real(field, value, F_MIN_HZ, F_MAX_HZ, "Hz")
 
 
+def check_angular_frequencies(field: str, values) -> np.ndarray:
+    """A 0-D or 1-D array of at most :data:`FREQ_POINTS_MAX` real angular frequencies (rad/s), each in
+    ``[2 pi F_MIN_HZ, 2 pi F_MAX_HZ]`` (the frequencies of the command line, in rad/s)."""
+    lo, hi = 2 * math.pi * F_MIN_HZ, 2 * math.pi * F_MAX_HZ
+    allowed = f"[{lo:.6g}, {hi:.6g}] (rad/s)"
+    w = np.asarray(values) if not isinstance(values, (str, bytes)) else np.asarray(None)
+    if w.dtype == object or w.dtype == np.bool_ or np.iscomplexobj(w) or not np.issubdtype(w.dtype, np.number):
+        raise ValueError(f"{field}: frequencies must be real numbers in {allowed}")
+    if w.ndim > 1:
+        raise ValueError(f"{field}: frequencies must be one value or a 1-D array, got shape {w.shape}")
+    w = w.astype(float)
+    if w.size > FREQ_POINTS_MAX:
+        raise ValueError(f"{field}: {w.size} frequencies; the allowed maximum is {FREQ_POINTS_MAX}")
+    ok = np.isfinite(w) & (w >= lo) & (w <= hi)
+    if not np.all(ok):
+        raise ValueError(f"{field}: value {float(w.reshape(-1)[~ok.reshape(-1)][0])!r} outside the allowed range "
+                         f"{allowed}")
+    return w
+
+
 def check_count(field: str, value, minimum: int, maximum: int) -> int:
     """A whole number in ``[minimum, maximum]`` (a float with an integral value is accepted)."""
     allowed = f"[{minimum}, {maximum}] (a whole number)"
@@ -161,4 +184,5 @@ def help_text() -> str:
             f"at most {DELAY_POINTS_MAX} delays, {ROOTS_MAX} roots, Chebyshev order {ORDER_MAX}, "
             f"{BRANCH_POINTS_MAX} drawn map-branch points (about tau_max x f_max x n), "
             f"{SIMULATION_STEPS_MAX} simulation steps over at most {T_END_MAX_S:g} s, {SAMPLES_MAX} Monte-Carlo "
-            f"samples in chunks of at most {CHUNK_SIZE_MAX} (see rpcsym.core.limits).")
+            f"samples in chunks of at most {CHUNK_SIZE_MAX} (see rpcsym.core.limits). Peak memory measured at "
+            f"these ceilings: {PEAK_MEMORY_MB} MB (benchmarks/MEMORY.md).")

@@ -177,7 +177,7 @@ class Params(Mapping[str, float]):
             lines.append(f"{name} = {{ " + ", ".join(fields) + " }")
         text = "\n".join(lines) + "\n"
         if path is not None:
-            Path(path).write_text(text, encoding="utf-8")
+            _write_text_atomic(Path(path), text)
         return text
 
     @classmethod
@@ -242,6 +242,11 @@ def _parse_parameters(doc: Mapping[str, Any], origin: str) -> tuple[dict, dict]:
             x = validate_value(name, value)
         except ValueError as exc:
             raise ValueError(f"{where}: {exc}") from None
+        if plaus is not None and not plaus[0] <= x <= plaus[1]:
+            import warnings
+
+            warnings.warn(f"{where}: value {x!r} is outside its plausible range [{plaus[0]!r}, {plaus[1]!r}] "
+                          f"({spec.unit}); accepted", UserWarning, stacklevel=2)
         values[name] = x
         info[name] = ParameterInfo(name, x, spec.unit, spec.meaning, source, status, plaus)
     return values, info
@@ -267,9 +272,19 @@ def _plausible(where: str, value, name: str) -> tuple[float, float]:
 
 def read_toml(path: str | Path, what: str = "parameter file") -> dict:
     """Read a TOML file; every failure (missing, unreadable, not UTF-8, malformed) is a ``ValueError`` naming it."""
+    import os
+    import stat
+
     path = Path(path)
-    try:
-        text = path.read_bytes().decode("utf-8")
+    try:  # a regular file only: a FIFO or a device is refused, never waited on
+        fd = os.open(path, os.O_RDONLY | getattr(os, "O_NONBLOCK", 0))
+        try:
+            if not stat.S_ISREG(os.fstat(fd).st_mode):
+                raise ValueError(f"cannot read {what} {str(path)!r}: not a regular file")
+            with os.fdopen(os.dup(fd), "rb") as fh:
+                text = fh.read(1 << 26).decode("utf-8")
+        finally:
+            os.close(fd)
     except OSError as exc:
         raise ValueError(f"cannot read {what} {str(path)!r}: {exc.strerror or exc}") from None
     except UnicodeDecodeError as exc:
@@ -296,3 +311,28 @@ def bo105() -> Params:
     if _BO105 is None:
         _BO105 = load_data_file("bo105.toml")
     return _BO105
+
+
+def _write_text_atomic(path: Path, text: str) -> None:
+    """Write ``text`` to ``path`` through a private temporary in the same folder, ``fsync``-ed and renamed over
+    ``path`` (no link followed, never a truncated file). The same rule as ``rpcsym.core.outputs.write_atomic``,
+    which this layer (below ``rpcsym.core``) cannot import."""
+    import os
+    import tempfile
+
+    fd, tmp = tempfile.mkstemp(dir=path.parent if str(path.parent) else ".", prefix=f".{path.name}.", suffix=".tmp")
+    try:
+        with os.fdopen(fd, "wb") as fh:
+            fh.write(text.encode("utf-8"))
+            fh.flush()
+            os.fsync(fh.fileno())
+        mask = os.umask(0)
+        os.umask(mask)
+        os.chmod(tmp, 0o666 & ~mask)
+        os.replace(tmp, path)
+    except BaseException:
+        try:
+            os.unlink(tmp)
+        except OSError:
+            pass
+        raise
