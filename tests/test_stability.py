@@ -513,3 +513,21 @@ def test_grid_chosen_from_the_system_issue_15(changes, g_crit, f_hz):
     above = rpcsym.rightmost_roots(lp, 1.01 * cg.gain, 0.1, n=2).roots
     assert below.real.max() < 0 < above.real.max()
     assert np.abs(above[above.real > 0].imag).max() == pytest.approx(2 * np.pi * f_hz, rel=0.02)
+
+
+def test_numerically_infinite_zeros_do_not_hide_slow_poles():
+    """A pencil eigenvalue of 1e12 rad/s (an infinite zero left finite by rounding) is dropped: the grid still
+    reaches a decade below the slowest pole."""
+    from rpcsym.core.grids import lower_edge, poles_and_zeros
+
+    A = np.diag([-0.2, -50.0])
+    B = np.array([[1.0], [1.0]])
+    C = np.array([[1.0, 1.0]])
+    D = np.array([[0.0]])
+    poles, zeros = poles_and_zeros(A, B, C, D)
+    fake_infinite = np.array([2e12 + 0j])
+    features = np.concatenate([poles, zeros, fake_infinite])
+    # kept, the huge value sets the scale and hides the slow pole: the edge stays at 0.1 Hz
+    assert lower_edge(features[None, :], 2 * np.pi * 0.1)[0] == pytest.approx(2 * np.pi * 0.1)
+    assert np.all(np.abs(zeros) < 1e8 * 50)
+    assert lower_edge(np.concatenate([poles, zeros])[None, :], 2 * np.pi * 0.1)[0] == pytest.approx(0.02)

@@ -94,8 +94,17 @@ def extended_log_grid(w_lo: float, w_min: float, w_max: float, n: int) -> np.nda
     return np.concatenate([np.geomspace(w_lo, w_min, m + 1)[:-1], base])
 
 
+#: a pencil eigenvalue larger than this times the largest pole magnitude (and than 1 rad/s) is an infinite zero
+#: that rounding left finite (QZ returns them as huge finite numbers, e.g. 2e12 rad/s)
+INFINITE_ZERO_FACTOR = 1e8
+
+
 def poles_and_zeros(A, B, C, D) -> tuple[np.ndarray, np.ndarray]:
-    """Poles and finite transmission zeros (rad/s) of a SISO state space (Rosenbrock pencil)."""
+    """Poles and finite transmission zeros (rad/s) of a SISO state space (Rosenbrock pencil).
+
+    The pencil's infinite eigenvalues can come out of QZ as huge finite numbers; those beyond
+    :data:`INFINITE_ZERO_FACTOR` times the largest pole magnitude are dropped (they would otherwise set the
+    scale below which :func:`lower_edge` ignores features, and hide the slow poles)."""
     import scipy.linalg
 
     A, B, C, D = (np.atleast_2d(np.asarray(m, dtype=float)) for m in (A, B, C, D))
@@ -105,7 +114,9 @@ def poles_and_zeros(A, B, C, D) -> tuple[np.ndarray, np.ndarray]:
     E[:k, :k] = np.eye(k)
     with np.errstate(all="ignore"):
         zeros = scipy.linalg.eigvals(M, E)
-    return np.linalg.eigvals(A), zeros[np.isfinite(zeros)]
+    poles = np.linalg.eigvals(A)
+    limit = INFINITE_ZERO_FACTOR * max(1.0, float(np.max(np.abs(poles), initial=0.0)))
+    return poles, zeros[np.isfinite(zeros) & (np.abs(zeros) < limit)]
 
 
 def cluster_points(features, offsets, w_lo, w_hi, width_floor: float = 0.0, max_rel_width: float = np.inf,
