@@ -146,11 +146,13 @@ MODELS: tuple[ModelSpec, ...] = (
               "docs/model.md sec. 17", {"pitch": "residualized", "flap_lag_coupling": "none", "seat_output": "roll"}),
     ModelSpec("residualized_offset_hinge", "Table 3 model with an equivalent flap hinge offset (coincident "
               "flap and lag hinges at flap_hinge_offset R, the root flexure at the hinges) instead of the centre "
-              "spring; seat output from the roll acceleration only (docs/model.md sec. 16.7)",
-              {"pitch": "residualized", "flap_hinge": "offset", "seat_output": "roll"}),
+              "spring; seat output from the roll acceleration only; pitching moment through the trim loads "
+              "(docs/model.md sec. 16.7)",
+              {"pitch": "residualized", "flap_hinge": "offset", "seat_output": "roll", "pitch_moment": "loads"}),
     ModelSpec("residualized_offset_hinge_uncoupled", "The offset-hinge model without the structural flap-lag "
               "coupling of the root flexure (docs/model.md sec. 16.7)",
-              {"pitch": "residualized", "flap_hinge": "offset", "flap_lag_coupling": "none", "seat_output": "roll"}),
+              {"pitch": "residualized", "flap_hinge": "offset", "flap_lag_coupling": "none", "seat_output": "roll",
+               "pitch_moment": "loads"}),
 )
 
 #: The model the runtime uses when none is named.

@@ -43,7 +43,8 @@ How the displacement-driven moment is written is the model option ``pitch_moment
   theta0, beta0 or the Lock number with the trim frozen). The in-plane (lag) moment acting through the flap
   displacement is the same in both forms: the trim lag is zero and the lag spring's preload *is* the steady
   in-plane moment (docs/model.md sec. 5), so its equilibrium holds identically.
-  The offset-hinge blade (option ``flap_hinge = offset``) uses its own flap spring.
+  The offset-hinge blade (option ``flap_hinge = offset``) would use its own flap spring; its declared
+  models keep ``"loads"`` (docs/model.md sec. 7).
 * ``"loads"``: the moments of the trim loads as they come (the form before docs/model.md sec. 7's
   structural reading; a near-cancelling pair of lift and centrifugal moments).
 """

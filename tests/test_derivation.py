@@ -155,7 +155,8 @@ def test_blade_sum_is_time_invariant(n_blades, name):
         extra = flexure_stiffness(kb, kz, p.theta0 + p.flexure_pitch_offset, p.flexure_coupling) - np.diag([kb, kz])
     M, C, K, B, _ = mod.matrices(p.vector(mod.PARAMETERS))
     for psi0 in (0.0, 0.41, 1.3):
-        Mn, Cn, Kn, Bn = numeric_blade_sum(p, residualize, weight, psi0=psi0, blade_stiffness=extra)
+        Mn, Cn, Kn, Bn = numeric_blade_sum(p, residualize, weight, psi0=psi0, blade_stiffness=extra,
+                                           structural=mod.OPTIONS.get("pitch_moment") == "structural")
         np.testing.assert_allclose(Mn, M, atol=1e-12)
         np.testing.assert_allclose(Cn, C, atol=1e-12)
         np.testing.assert_allclose(Kn, K, atol=1e-12)

@@ -40,7 +40,10 @@ def test_zero_offset_is_the_centre_spring_model(name, changes):
     the rotor centre: the centre-spring model of the same other options."""
     p = uniform_from_centre(**changes)
     got = matrices(name, p.replace(flap_hinge_offset=0.0))
-    ref = matrices("residualized_uncoupled", p.replace(lag_hinge_offset=0.0))
+    # the offset models keep the loads form of the pitching moment (docs/model.md sec. 7): the centre-spring
+    # model of that form, uncoupled (R = 0), for M, C, K, B; the roll-only seat output of the uncoupled model
+    loads = matrices("residualized_loads", p.replace(lag_hinge_offset=0.0, flexure_coupling=0.0))
+    ref = tuple(loads[:4]) + tuple(matrices("residualized_uncoupled", p.replace(lag_hinge_offset=0.0))[4:])
     for a, b, label in zip(got, ref, "MCKBD"):
         np.testing.assert_allclose(a, b, rtol=1e-12, atol=1e-12, err_msg=label)
     # and a finite offset does change the flap block

@@ -121,7 +121,7 @@ def test_seat_output_row():
     expected = np.zeros((1, 6))
     expected[0, 4] = p.seat_height / p.radius
     np.testing.assert_allclose(D, expected, atol=1e-15)
-    heavy = p.replace(mass=1e14 * p.mass)
+    heavy = p.replace(mass=4e12 * p.mass)  # (the registry's ceiling is 1e16 kg)
     np.testing.assert_allclose(rigid.matrices(heavy.vector(rigid.PARAMETERS))[4], expected, atol=1e-14)
     assert abs(rigid.matrices(p.vector(rigid.PARAMETERS))[4][0, 2]) > 0.05 * abs(expected[0, 4])
 
